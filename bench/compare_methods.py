@@ -440,7 +440,7 @@ def _scipy_region(x: np.ndarray, tol: float, quantizer: Quantizer, bow: bool,
     exactly an interval). ``None`` when even ``s = 0`` (interpolation) is infeasible."""
     import warnings
 
-    from nurbspost.core.fit import _sagitta_allowance, chord_bow_excess
+    from nurbspost.core.fit_problem import _sagitta_allowance, chord_bow_excess
 
     m = len(x)
     length = float(np.linalg.norm(np.diff(x, axis=0), axis=1).sum())

@@ -33,7 +33,7 @@ import numpy as np
 
 from .curve import NurbsCurve
 from .distance import Segments, path_polylines, points_to_polylines, polyline_deviation
-from .fit import Quantizer, chord_bow_excess
+from .fit_problem import Quantizer, chord_bow_excess
 from .lcnc import ExecutedPath, executed_path
 from .lsq import SchoenbergWhitneyError, chord_parameters, clamped_knots, lsq_spline, segment_lengths
 from .smoothing import three_point_radius

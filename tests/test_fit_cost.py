@@ -11,7 +11,8 @@ import pytest
 import nurbspost.core.lsq as lsq
 from nurbspost.core.curve import NurbsCurve
 from nurbspost.core.distance import piece_band_bound, segment_band_bounds
-from nurbspost.core.fit import Quantizer, _RegionProblem, _fit_with_knots, remove_knots
+from nurbspost.core.fit_problem import Quantizer, _RegionProblem, _fit_with_knots
+from nurbspost.core.knots import remove_knots
 from nurbspost.core.lsq import chord_parameters, clamped_knots, interpolating_spline, lsq_spline
 
 

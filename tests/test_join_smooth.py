@@ -1,5 +1,5 @@
 """Smooth joins written as one curve (issue 8): :func:`nurbspost.core.fit.join_curves` and the
-chain-wide never-bigger choice :func:`nurbspost.core.fit._decide_runs` (``join_smooth``).
+chain-wide never-bigger choice :func:`nurbspost.core.joins._decide_runs` (``join_smooth``).
 
 A knot of multiplicity ``degree`` at the join makes one curve that *is* the two curves (checked
 by evaluation, not assumed); a chain split into tangent-continuous pieces is written as one
@@ -14,8 +14,8 @@ import itertools
 import numpy as np
 import pytest
 
-from nurbspost.core.fit import (FitPiece, Quantizer, _decide_runs, _pay_for_runs, fit_chain,
-                                g06_2_line_cost, join_curves, joinable)
+from nurbspost.core.fit import FitPiece, Quantizer, fit_chain
+from nurbspost.core.joins import _decide_runs, _pay_for_runs, g06_2_line_cost, join_curves, joinable
 from nurbspost.core.lsq import clamped_knots
 from nurbspost.core.curve import NurbsCurve
 

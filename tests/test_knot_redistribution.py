@@ -15,7 +15,8 @@ import pytest
 
 import nurbspost.core.fit as core_fit
 from bench_scripts import load_script
-from nurbspost.core.fit import curvature_shape, fit_chain
+from nurbspost.core.fit import fit_chain
+from nurbspost.core.knots import curvature_shape
 
 _BENCH = load_script("bench/compare_methods.py")
 TOL = _BENCH.TOL

@@ -1,0 +1,383 @@
+"""Where a region's knots go: median-method refinement, worst-point refinement, knot removal
+and de Boor redistribution, each judged by the promises of :class:`.fit_problem._RegionProblem`.
+
+Part of the fitter of :mod:`.fit`."""
+
+from __future__ import annotations
+
+
+import numpy as np
+
+from .curve import NurbsCurve
+from .lsq import SchoenbergWhitneyError, interpolating_spline
+from .fit_problem import (BETWEEN_KEEP, DEGREE, PRUNE_KEEP, SPLIT_MIN, _RegionProblem,
+                          _fit_with_knots)
+
+
+def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40):
+    """Fit with knots at ``u[features]``, then add the median cutter point of every feature
+    interval that holds a violation (a point farther than ``tol`` from the written curve, a
+    chord the curve bows away from by more than ``tol`` plus the chord's sagitta, or a span
+    sharper than allowed) as a new feature, and refit, until nothing violates.
+
+    Bisecting the offending interval (the paper's "median method") keeps knot spans balanced
+    and ends after about ``log2`` of the longest interval rounds. Intervals of four or more
+    segments split with a cutter point strictly inside each half; shorter ones (two or three
+    segments) are split only in a round where no long interval violates, and only while the
+    Schoenberg-Whitney condition holds. Returns
+    ``(written_curve, max_error, features, iterations)`` or ``None`` when no fit was found.
+    """
+    f = np.unique(np.asarray(features, dtype=np.int64))
+    m = len(prob.points)
+    try:
+        curve = _fit_with_knots(prob, prob.u[f[1:-1]])
+    except SchoenbergWhitneyError:
+        return None
+    for it in range(1, max_iter + 1):
+        written, dist, bow, u_foot = prob.measure(curve)
+        bad_pts = np.flatnonzero(dist > prob.tol)
+        bad_seg = np.flatnonzero(bow > 0.0)
+        if bad_pts.size == 0 and bad_seg.size == 0:
+            bad_seg = prob.contour_violations(written, u_foot)
+            if bad_seg.size == 0:
+                return written, float(dist.max(initial=0.0)), f, it
+        # a violating point inside an interval marks it; one that is a feature marks both
+        # intervals it bounds; a violating segment marks the interval that holds it
+        right = np.searchsorted(f, bad_pts, side="right") - 1
+        left = np.searchsorted(f, bad_pts, side="left") - 1
+        seg = np.searchsorted(f, bad_seg, side="right") - 1
+        interval = np.unique(np.clip(np.concatenate([right, left, seg]), 0, len(f) - 2))
+        lo, hi = f[interval], f[interval + 1]
+        mid = (lo + hi) // 2
+        # long intervals first: knots one or two cutter points apart while long intervals
+        # still violate make the curvature ripple there
+        chosen = mid[hi - lo >= SPLIT_MIN]
+        if chosen.size == 0:
+            chosen = mid[hi - lo >= 2]
+        grown = np.union1d(f, chosen)
+        if chosen.size == 0 or len(grown) + 2 > m - 1:
+            return None
+        try:
+            curve = _fit_with_knots(prob, prob.u[grown[1:-1]])
+        except SchoenbergWhitneyError:
+            return None
+        f = grown
+    return None
+
+
+def knot_significance(curve: NurbsCurve):
+    """``(knots, significance)`` for the distinct interior knots of a cubic: the jump of the
+    third derivative across each knot times the cube of the two spans it joins,
+    ``|jump(d3C/du3)| (h_l + h_r)^3``. Removing a knot whose cubic pieces nearly continue each
+    other (small jump) changes the curve by about this much (up to a constant): the
+    candidates of knot removal, least significant first."""
+    a, b = curve.domain
+    t = np.unique(curve.knots[(curve.knots > a) & (curve.knots < b)])
+    if t.size == 0:
+        return t, np.zeros(0)
+    edges = np.concatenate([[a], t, [b]])
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    d3 = curve(mids, 3)
+    jump = np.linalg.norm(np.diff(d3, axis=0), axis=1)
+    h = np.diff(edges)
+    return t, jump * (h[:-1] + h[1:]) ** 3
+
+
+def _between_reference(prob: _RegionProblem):
+    """``(u, points, unit tangents)`` of the cubic interpolating spline through the region's
+    cutter points at the quarter and middle parameters between them: the smooth curve the
+    points sample, to O(h^4) on smooth data. Knot removal keeps the curve within ``tol`` of it
+    there (normal distance), so that the curve stays near the design *between* the points,
+    not only at them. None when no interpolant can be built."""
+    if prob._between is None:  # computed once per region problem (knot removal, redistribution)
+        prob._between = (_between_reference_of(prob),)
+    return prob._between[0]
+
+
+def _between_reference_of(prob: _RegionProblem):
+    try:
+        ref = interpolating_spline(prob.u, prob.points, DEGREE)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    lo, hi = prob.u[:-1], prob.u[1:]
+    us = np.concatenate([lo + f * (hi - lo) for f in (0.25, 0.5, 0.75)])
+    d0, d1 = ref.derivatives(us, 1)
+    speed = np.linalg.norm(d1, axis=1)
+    ok = speed > 0
+    return us[ok], d0[ok], d1[ok] / speed[ok, None]
+
+
+def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16,
+                 singles: int = 3, keep: float = PRUNE_KEEP):
+    """Knot removal after the fit (in the spirit of The NURBS Book A5.8, by refitting):
+    remove the least significant interior knots (:func:`knot_significance`) in batches,
+    refitting the least squares on the remaining knots, and keep a removal only when the refit
+    still keeps every promise (points within ``tol``, the bow and curvature guards, the
+    contour band). A batch that fails is halved; a round ends with the first batch that
+    passes; when not even the least significant knot can go, the next ``singles`` are tried
+    alone, and the removal ends when none can (at most ``max_rounds`` rounds of at most
+    ``log2`` of the knot count + ``singles`` refits each). A removal must keep the points
+    within ``keep * tol`` (default :data:`PRUNE_KEEP`) and, since the points are the design's
+    samples and a curve that spends the whole tolerance on them can leave the design by more
+    than ``tol`` between them, the curve within ``tol`` of the points' interpolating spline
+    between them (:func:`_between_reference`). Returns ``(curve, knots_removed)``."""
+    removed = 0
+    current = written
+    keep_tol = keep * prob.tol
+    between = _between_reference(prob)
+    for _ in range(max_rounds):
+        t, sig = knot_significance(current)
+        if t.size == 0:
+            break
+        order = np.argsort(sig, kind="stable")
+
+        def attempt(drop):
+            try:
+                trial = _fit_with_knots(prob, np.sort(np.delete(t, drop)))
+            except SchoenbergWhitneyError:
+                return None
+            ok = prob.quantizer.curve(trial) if prob.quantizer else trial
+            if between is not None:  # the cheapest test first: one evaluation
+                us, ref, tangent = between
+                diff = ok(us) - ref
+                diff -= np.einsum("ij,ij->i", diff, tangent)[:, None] * tangent
+                if not np.linalg.norm(diff, axis=1).max(initial=0.0) <= BETWEEN_KEEP * prob.tol:
+                    return None
+            return ok if prob.written_passes(ok, keep_tol) else None
+
+        batch = max(1, t.size // 4)
+        accepted = False
+        while batch >= 1 and not accepted:
+            ok = attempt(order[:batch])
+            if ok is not None:
+                current, removed, accepted = ok, removed + batch, True
+            batch //= 2
+        # the least significant knot is not removable: try the next few on their own
+        for j in order[1:1 + singles] if not accepted else ():
+            ok = attempt([j])
+            if ok is not None:
+                current, removed, accepted = ok, removed + 1, True
+                break
+        if not accepted:
+            break
+    return current, removed
+
+
+REDISTRIBUTE_TRIES = 3
+"""Equidistributions tried per knot count in :func:`redistribute_knots`."""
+REDISTRIBUTE_TV = 1.2
+"""A redistributed curve's total curvature variation may exceed that of the curve knot removal
+left by at most this factor (the paper's aim is a smooth curvature, not only few knots)."""
+
+
+def equidistributed_knots(curve: NurbsCurve, n_interior: int, floor: float = 0.05) -> np.ndarray:
+    """``n_interior`` knots on ``curve``'s domain that equidistribute ``|C''''|^(1/4)`` as the
+    cubic ``curve`` estimates it (de Boor's NEWNOT, *A Practical Guide to Splines*, ch. XII):
+    the fourth derivative at an interior knot is the jump of the third derivative over the mean
+    of the two spans, a span takes the mean of its two ends (the one at a domain end), and the
+    density is floored at ``floor`` times its mean so that no stretch goes without knots. The
+    error of a cubic spline on a span of length ``h`` is about ``h^4 |f''''|``: spans of equal
+    ``h |f''''|^(1/4)`` spend it evenly. Empty for ``n_interior <= 0`` and for a curve without
+    interior knots (no estimate).
+
+    Examples
+    --------
+    >>> from nurbspost.core.lsq import interpolating_spline
+    >>> s = np.linspace(0.0, 1.0, 41)
+    >>> c = interpolating_spline(s, np.c_[s, s ** 6], 3)
+    >>> # f'''' = 360 x^2: the integral of x^(1/2) puts the knots at (j / 5)^(2/3)
+    >>> k = equidistributed_knots(c, 4)
+    >>> bool(np.abs(k - (np.arange(1, 5) / 5) ** (2 / 3)).max() < 0.01)
+    True
+    """
+    a, b = curve.domain
+    t = np.unique(curve.knots[(curve.knots > a) & (curve.knots < b)])
+    if n_interior <= 0 or t.size == 0:
+        return np.zeros(0)
+    edges = np.concatenate([[a], t, [b]])
+    h = np.diff(edges)
+    d3 = curve(0.5 * (edges[:-1] + edges[1:]), 3)
+    at_knot = np.linalg.norm(np.diff(d3, axis=0), axis=1) / (0.5 * (h[:-1] + h[1:]))
+    per_span = 0.5 * (np.r_[at_knot[0], at_knot] + np.r_[at_knot, at_knot[-1]])
+    q = per_span ** 0.25
+    q = np.maximum(q, floor * max(float(q.mean()), 1e-300))
+    cum = np.concatenate([[0.0], np.cumsum(q * h)])
+    return np.interp(np.linspace(0.0, cum[-1], n_interior + 2)[1:-1], cum, edges)
+
+
+def curvature_shape(curve: NurbsCurve, per_span: int = 20, ripple: float = 1e-3):
+    """``(total variation, extrema)`` of the curvature ``k`` sampled ``per_span`` times per knot
+    span: ``sum |dk|`` and the number of interior extrema of ``k`` with a hysteresis of
+    ``ripple`` times its maximum (an extremum counts once ``k`` has moved away from it by more:
+    the zig-zag rule of bench/compare_methods.py, on the strict extrema of the samples)."""
+    e = np.unique(curve.knots)
+    e = e[(e >= curve.domain[0]) & (e <= curve.domain[1])]
+    steps = np.arange(per_span) / per_span
+    u = np.concatenate([(e[:-1, None] + steps * np.diff(e)[:, None]).ravel(), e[-1:]])
+    k = curve.curvature(u)
+    dk = np.diff(k)
+    tv = float(np.abs(dk).sum())
+    delta = ripple * float(k.max(initial=0.0))
+    moving = np.flatnonzero(dk != 0.0)
+    if moving.size < 2:
+        return tv, 0
+    sign = np.sign(dk[moving])
+    turns = moving[1:][sign[1:] != sign[:-1]]          # samples where k turns
+    values = np.concatenate([[k[0]], k[turns], [k[-1]]]).tolist()
+    count, anchor, cand, direction = 0, values[0], values[0], 0
+    for v in values[1:]:                                # few: one per strict extremum
+        if direction == 0:
+            if abs(v - anchor) > delta:
+                direction, cand = (1 if v > anchor else -1), v
+        elif (v - cand) * direction > 0:
+            cand = v
+        elif (cand - v) * direction > delta:
+            count, direction, cand = count + 1, -direction, v
+    return tv, count
+
+
+def anchored(knots: np.ndarray, anchors) -> np.ndarray:
+    """``knots`` with the knot nearest to each anchor moved onto it (sorted, duplicates
+    merged): equidistributed knots that keep a knot at every feature point."""
+    t = np.array(knots, dtype=float)
+    for a in np.asarray(anchors, dtype=float):
+        if t.size:
+            t[np.argmin(np.abs(t - a))] = a
+    return np.unique(t)
+
+
+def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
+                       keep: float = PRUNE_KEEP, tries: int = REDISTRIBUTE_TRIES,
+                       tv_factor: float = REDISTRIBUTE_TV):
+    """After :func:`remove_knots`: fewer knots by *moving* them. Knot removal only deletes
+    knots where the fit put them (feature points, medians of violating intervals); once no
+    single one can go, the curve may still hold with one knot fewer placed elsewhere. The
+    ``k`` interior knots are replaced by ``k - 1`` knots that equidistribute the curve's own
+    ``|C''''|^(1/4)`` (:func:`equidistributed_knots`), first with a knot kept at every feature
+    point (``anchors``: their parameters, :func:`anchored`; features hold the curvature shape),
+    then freely; a refit is kept when it keeps every promise knot removal keeps (points within
+    ``keep * tol``, the bow and curvature guards, the contour band, the curve within
+    :data:`BETWEEN_KEEP` ``* tol`` of the points' interpolating spline between them) and does
+    not trade the curvature shape for it (:func:`curvature_shape` of ``written``): no more
+    curvature extrema (hysteresis 1e-3 of the max curvature) and at most ``tv_factor`` times the
+    total variation. A refit that fails is the next estimate, up to ``tries`` per placement;
+    the next count is tried while one is won.
+
+    Measured (bench/compare_methods.py --quick, 5 um, chord-error sampled at 10 um): helix
+    0.156 -> 0.134 control points per point, clothoid 0.179 -> 0.146 (FITPACK ``splprep`` tuned
+    to the same tolerance: 0.170, 0.219), ellipse 25 -> 24 control points (splprep 23); the
+    golden example and the wave cubic keep theirs. The ellipse could go to 22 within every
+    tolerance, but with 7 curvature extrema instead of the design's 3 (ripples of 0.1 % of the
+    max curvature; 3 at 1 %; splprep's 23 have 5): the shape rule stops at 24. Cost: at most
+    ``2 tries`` refits per count tried, each a least-squares solve and the checks of
+    :func:`_passes`.
+    Returns ``(curve, knots_removed)``."""
+    between = _between_reference(prob)
+    tv0, extrema0 = curvature_shape(written)
+    keep_tol = keep * prob.tol
+    anchors = np.asarray(anchors, dtype=float)
+    current, removed = written, 0
+    while True:
+        a, b = current.domain
+        k = int(np.unique(current.knots[(current.knots > a) & (current.knots < b)]).size)
+        if k == 0:
+            break
+        won = None
+        for anchor in ((True, False) if anchors.size else (False,)):
+            source = current
+            for _ in range(tries):
+                knots = equidistributed_knots(source, k - 1)
+                try:
+                    trial = _fit_with_knots(prob, anchored(knots, anchors) if anchor else knots)
+                except SchoenbergWhitneyError:
+                    break
+                ok = prob.quantizer.curve(trial) if prob.quantizer else trial
+                # the cheapest test first (one evaluation); the same verdict as _passes and then it
+                if _within_between(ok, between, prob.tol) and prob.written_passes(ok, keep_tol):
+                    tv, extrema = curvature_shape(ok)
+                    if tv <= tv_factor * tv0 and extrema <= extrema0:
+                        won = ok
+                        break
+                source = trial
+            if won is not None:
+                break
+        if won is None:
+            break
+        current, removed = won, removed + 1
+    return current, removed
+
+
+def _within_between(curve: NurbsCurve, between, tol: float) -> bool:
+    """The curve within :data:`BETWEEN_KEEP` ``* tol`` (normal distance) of the reference
+    between the points (:func:`_between_reference`; True without one)."""
+    if between is None:
+        return True
+    us, ref, tangent = between
+    diff = curve(us) - ref
+    diff -= np.einsum("ij,ij->i", diff, tangent)[:, None] * tangent
+    return bool(np.linalg.norm(diff, axis=1).max(initial=0.0) <= BETWEEN_KEEP * tol)
+
+
+def _free_gap_knots(u, interior, bad, excess):
+    """New knots at the midpoints of data gaps ``(u[g], u[g+1])`` beside the worst violating
+    point of each knot span, never in or next to a gap that holds a knot: every knot interval
+    keeps data points strictly inside, which the Schoenberg-Whitney condition needs, and the
+    solve stays well conditioned."""
+    m = len(u)
+    t_all = np.concatenate([[u[0]], interior, [u[-1]]])
+    span = np.clip(np.searchsorted(t_all, u[bad], side="right") - 1, 0, len(t_all) - 2)
+    order = np.lexsort((-excess[bad], span))
+    keep = np.ones(len(order), dtype=bool)
+    keep[1:] = span[order][1:] != span[order][:-1]
+    worst = bad[order[keep]]
+    g = np.arange(m - 1)
+    occupied = np.searchsorted(interior, u[1:], side="left") > np.searchsorted(interior, u[:-1], side="right")
+    # a gap beside an occupied one is not free either: every knot span keeps two or more data
+    # points (knots in consecutive gaps make the least squares a local interpolation with
+    # knots at the data, whose errors grow by 2 + sqrt(3) per span)
+    free = ~(occupied | np.r_[False, occupied[:-1]] | np.r_[occupied[1:], False])
+    free[[0, -1]] = False  # a knot in an end gap leaves the clamped end span without data
+    # nearest free gap at or after / at or before each gap
+    nxt = np.where(free, g, m)
+    nxt = np.minimum.accumulate(nxt[::-1])[::-1]
+    prv = np.where(free, g, -1)
+    prv = np.maximum.accumulate(prv)
+    w_hi = np.clip(worst, 0, m - 2)
+    w_lo = np.clip(worst - 1, 0, m - 2)
+    after, before = nxt[w_hi], prv[w_lo]
+    pick = np.where((after < m) & ((before < 0) | (after - w_hi <= w_lo - before)), after, before)
+    pick = pick[(pick >= 0) & (pick < m - 1)]
+    pick = np.unique(pick)
+    return 0.5 * (u[pick] + u[pick + 1])
+
+
+def refine_by_worst_point(prob: _RegionProblem, n_initial: int, max_iter: int = 40):
+    """The first fitter: uniform initial knots (``n_initial`` spans, in point index), then a knot
+    at the midpoint parameter between the worst point of every violating span and its neighbour.
+    Returns ``(written_curve, max_error, knots_interior_count, iterations)`` or ``None``."""
+    m = len(prob.points)
+    n_spans = int(np.clip(n_initial, 1, max(1, (m - 1) // 2)))
+    idx = np.unique(np.round(np.linspace(0, m - 1, n_spans + 1)).astype(np.int64))
+    interior = 0.5 * (prob.u[idx[1:-1]] + prob.u[np.minimum(idx[1:-1] + 1, m - 1)])
+    for it in range(1, max_iter + 1):
+        try:
+            curve = _fit_with_knots(prob, interior)
+        except SchoenbergWhitneyError:
+            return None
+        written, dist, bow, u_foot = prob.measure(curve)
+        excess = dist - prob.tol
+        seg_excess = np.maximum(bow, 0.0)
+        pt_excess = np.maximum(excess, 0.0)
+        pt_excess[:-1] = np.maximum(pt_excess[:-1], seg_excess)
+        if not np.any(pt_excess > 0):
+            band = prob.contour_violations(written, u_foot)
+            if band.size == 0:
+                return written, float(dist.max(initial=0.0)), len(interior), it
+            pt_excess[band] = prob.tol
+        new = _free_gap_knots(prob.u, interior, np.flatnonzero(pt_excess > 0), pt_excess)
+        if new.size == 0:
+            return None
+        interior = np.union1d(interior, new)
+        if len(interior) + DEGREE + 1 > m:
+            return None
+    return None
