@@ -158,7 +158,9 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
 
     The output is written through a temporary file and appears only when all of it is made
     and checked (:class:`~nurbspost.pipeline.io.atomic_output`); ``report`` (a path) gets the
-    JSON report. Returns the report. Errors as :func:`fit_program`. A program with a G01
+    JSON report. Returns the report; when streamed, its ``regions`` is a
+    :class:`~nurbspost.pipeline.regions.RegionLog` (kept on disk: iterate it, ``len`` it; the
+    report file has it as the list it always had). Errors as :func:`fit_program`. A program with a G01
     move with rotary words (a tool chain) is read again as a whole and fitted by
     :func:`fit_program_whole`. ``jobs`` processes fit the chains (:mod:`.pool`; the same
     bytes for any number).
@@ -175,13 +177,15 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
         if report:
             write_atomic(report, [run.report_json()])
         return run.report
+    from .regions import RegionLog, report_chunks
+
     blocks = read_blocks(file_lines(input), input)
     kw = {} if window is None else {"window": window}
     try:
         with atomic_output(output) as write:
             res = fit_blocks(blocks, input, options, write, on_progress=on_progress,
                              phases=phases, units=lambda: blocks.units, whole_on_rotary=True,
-                             jobs=jobs, **kw)
+                             jobs=jobs, regions=RegionLog(), **kw)
     except NeedsWholeProgram:
         run = fit_program(read_program(read_text(input), input), options, on_progress)
         write_atomic(output, [run.text])
@@ -190,8 +194,8 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
         return run.report
     rep = stream_report(res, options)
     rep["seconds"] = round(time.perf_counter() - t0, 3)
-    if report:
-        write_atomic(report, [json.dumps(rep, indent=2, sort_keys=True) + "\n"])
+    if report:      # the regions are read back from disk one at a time (pipeline/regions.py)
+        write_atomic(report, report_chunks(rep))
     return rep
 
 

@@ -228,7 +228,8 @@ def _points(blocks) -> np.ndarray:
 
 def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress=None,
                phases=None, window: int = WINDOW, keep_fits: bool = False,
-               units=None, whole_on_rotary: bool = False, jobs: int = 1) -> StreamResult:
+               units=None, whole_on_rotary: bool = False, jobs: int = 1,
+               regions=None) -> StreamResult:
     """Fit the chains of a stream of blocks and ``write(text)`` the output as it is made.
 
     Parameters
@@ -258,6 +259,9 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
         Processes fitting chains at once (:mod:`nurbspost.pipeline.pool`); 1 fits in this
         process. The output is the same bytes for any ``jobs``: a chain that fits in one window
         is fitted and checked in a worker, everything is written in input order.
+    regions : list-like, optional
+        Receives the report's region entries (``append``/``extend``), e.g. a
+        :class:`~nurbspost.pipeline.regions.RegionLog` that keeps them on disk; default a list.
 
     Raises
     ------
@@ -268,6 +272,8 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
     """
     ph = phases or _NoPhases()
     res = StreamResult(filename)
+    if regions is not None:
+        res.regions = regions
     nl = None
     n_out = 0
     chain = None
