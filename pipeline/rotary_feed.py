@@ -132,7 +132,7 @@ class RotaryFigures:
         n = int(round(p.jerk_time / self.T)) if p.info.get("model") == "fir" else 0
         if n > 1:
             # the controller's two FIR stages of Tj (a triangle kernel), as the tip's
-            # axis_kinematics and core.controller.rotary_join_speed assume: a rate step
+            # axis_kinematics and core.controller_rotary.rotary_join_speed assume: a rate step
             # dq/ds at a G01 join then shows a jerk of v * d(dq/ds) / Tj^2, not / (Tj T)
             box = np.ones(n) / n
             kernel = np.convolve(box, box)

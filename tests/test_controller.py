@@ -9,8 +9,9 @@ from click.testing import CliRunner
 
 from nurbspost.cli.main import cli
 from nurbspost.core.controller import limit_check, naive_cam_merge, schedule_run
-from nurbspost.core.feed import (_jerk_time, axis_kinematics, curvature_jump_speed,
-                                 fir_corner_speed, polyline_profile)
+from nurbspost.core.feed import (axis_kinematics, curvature_jump_speed, fir_corner_speed,
+                                 polyline_profile)
+from nurbspost.core.feed_schedule import _jerk_time
 from nurbspost.core.machine import Machine, MachineError, load_machine, machine_from_dict
 from nurbspost.core.path import Line
 

@@ -1,5 +1,5 @@
 """The feed schedule keeps to the machine's rotary-axis limits ([axes.A] ... in the TOML):
-core.controller.rotary_schedule_limits / rotary_join_speed, pipeline.analyze.run_rotary."""
+core.controller_rotary.rotary_schedule_limits / rotary_join_speed, pipeline.analyze.run_rotary."""
 
 import sys
 from pathlib import Path
@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nurbspost.core.controller import rotary_join_speed
+from nurbspost.core.controller_rotary import rotary_join_speed
 from nurbspost.core.machine import machine_from_dict
 from nurbspost.pipeline.analyze import Settings, analyze_text
 
@@ -80,7 +80,7 @@ def test_cli_one_block_turning_a_and_the_tip_only_switch(tmp_path):
 
 
 def test_rotary_schedule_limits_closed_form():
-    from nurbspost.core.controller import rotary_schedule_limits
+    from nurbspost.core.controller_rotary import rotary_schedule_limits
 
     m = machine_from_dict({"axes": {"A": {"velocity": 10.0, "acceleration": 100.0, "jerk": 500.0}}})
     slope = np.array([[2.0, 0.0, 0.0], [0.5, 0.0, 0.0]])    # deg/mm, two G01 blocks
