@@ -61,7 +61,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .segment import _as_points, _check_distinct
+from .vertices import _as_points, _check_distinct
 from .smoothing import three_point_radius
 
 __all__ = [

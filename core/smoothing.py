@@ -46,7 +46,7 @@ import math
 
 import numpy as np
 
-from .segment import _as_points, _check_distinct, _cross_norm, _positive
+from .vertices import _as_points, _check_distinct, _cross_norm, _positive
 
 __all__ = [
     "DEFAULT_NORMAL_ACCEL",
