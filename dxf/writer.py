@@ -74,7 +74,7 @@ def _p3(p) -> np.ndarray:
 
 def arc_to_nurbs(arc: Arc) -> NurbsCurve:
     """Exact rational quadratic NURBS of a planar (non-helical) ``Arc`` in any of G17-G19."""
-    from .reader import conic_nurbs
+    from .geometry import conic_nurbs
 
     i, j, k = PLANE_AXES[arc.plane]
     s, e, c = _p3(arc.start), _p3(arc.end), _p3(arc.center)

@@ -62,7 +62,7 @@ def circle_count(radius, tol, angle=2 * math.pi):
 
 
 def nurbs_circle(r, centre=(0.0, 0.0, 0.0)):
-    from nurbspost.dxf.reader import conic_nurbs
+    from nurbspost.dxf.geometry import conic_nurbs
 
     return conic_nurbs(centre, [r, 0, 0], [0, r, 0], 0.0, 2 * math.pi)
 

@@ -14,8 +14,8 @@ import ezdxf  # a hard dependency of nurbspost: its absence is a failure, not a 
 
 from nurbspost.core.curve import NurbsCurve  # noqa: E402
 from nurbspost.core.path import Arc, Line  # noqa: E402
-from nurbspost.dxf.reader import (DxfDrawing, clamped, conic_nurbs, read_dxf,  # noqa: E402
-                                  reversed_element)
+from nurbspost.dxf.geometry import clamped, conic_nurbs, reversed_element  # noqa: E402
+from nurbspost.dxf.reader import DxfDrawing, read_dxf  # noqa: E402
 from nurbspost.dxf.writer import arc_to_nurbs, write_dxf  # noqa: E402
 from nurbspost.gcode.errors import InputError  # noqa: E402
 

@@ -208,7 +208,7 @@ def test_exact_points_are_fitted_as_compactly_as_rounded_ones(wave_exact):
 # -- defects found by the measurement (see the issue-3 report) ---------------------------------
 
 def test_median_refinement_keeps_the_ellipse_curvature_shape():
-    from nurbspost.dxf.reader import conic_nurbs
+    from nurbspost.dxf.geometry import conic_nurbs
 
     ellipse = conic_nurbs(np.zeros(3), np.array([60.0, 0, 0]), np.array([0, 30.0, 0]),
                           np.radians(-40), np.radians(260))
