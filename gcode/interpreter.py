@@ -98,6 +98,14 @@ class _Interpreter:
         self.curve = None
         self.ended = False
         self.ever_g20 = False
+        # the reading state between calls of :meth:`lines` (the run reader of
+        # :mod:`.runs` reads and sets it too)
+        self.state = ModalState()
+        self.origin = self.state.position     # the assumed start: its identity marks it
+        self.cur = [0.0] * 6                  # position as a list (NaN: unknown)
+        self.known = True                     # XYZ of cur all finite
+        self.nl = "\n"                        # "\r" in a classic Mac file
+        self.n_lines = 0
 
     def error(self, line_no, msg):
         return InputError(self.filename, line_no, msg)
@@ -110,15 +118,27 @@ class _Interpreter:
     def blocks(self, lines):
         """Interpret ``lines`` (an iterable of lines *with* their terminators, as made by
         :func:`split_lines`), yielding one :class:`Block` per line as it is read."""
+        yield from self.lines(lines, 0)
+        self.finish()
+
+    def finish(self):
+        """Raise for a curve still open at the end of the program."""
+        if self.curve is not None:
+            raise InputError(self.filename, max(self.n_lines, 1), f"unterminated "
+                             f"{self.curve.name} started at line {self.curve.line_no}")
+
+    def lines(self, lines, idx0):
+        """The blocks of ``lines``, the program's lines from index ``idx0`` on (the state
+        carries over between calls: :mod:`.runs` reads the runs between them)."""
         filename = self.filename
-        nl = "\n"
-        n_lines = 0
+        nl = self.nl
+        n_lines = self.n_lines
         linfo = _LETTER_INFO.get
         gcanon = _G_CANON.get
-        state = ModalState()
+        state = self.state
         pos = state.position
-        cur = [0.0] * 6
-        known = True                 # XYZ of cur all finite
+        cur = self.cur
+        known = self.known
         xyz = pos[:3]
         SC_IN = (MM_PER_INCH, MM_PER_INCH, MM_PER_INCH, 1.0, 1.0, 1.0)
         SC_MM = (1.0,) * 6
@@ -130,13 +150,13 @@ class _Interpreter:
         FAST_MODES = _FAST_MODES
         ARCS = ("G2", "G3")
 
-        for idx, text_i in enumerate(lines):
+        for idx, text_i in enumerate(lines, idx0):
             line_no = idx + 1
             n_lines = line_no
             if text_i[-1:] == "\n":
                 raw = text_i[:-1]
             elif idx == 0 and text_i[-1:] == "\r" and "\n" not in text_i:
-                nl = "\r"          # classic Mac: lines end in \r (no \n in the whole file)
+                nl = self.nl = "\r"   # classic Mac: lines end in \r (no \n in the whole file)
                 raw = text_i[:-1]
             elif nl == "\r" and text_i[-1:] == "\r":
                 raw = text_i[:-1]
@@ -304,10 +324,7 @@ class _Interpreter:
                          tuple(comments) if comments is not None else (), ns, state.position,
                          end, motion, element, fittable, f_word))
             state = ns
-
-        if self.curve is not None:
-            raise InputError(filename, max(n_lines, 1), f"unterminated {self.curve.name} started "
-                             f"at line {self.curve.line_no}")
+        self.state, self.cur, self.known, self.n_lines = state, cur, known, n_lines
 
     # -- general path ------------------------------------------------------------------------
     def _slow_block(self, idx, line_no, text_i, raw, state, cur, known, tk):

@@ -128,7 +128,8 @@ from . import dialect_read  # noqa: F401,E402  (registers the G5 / G5.2 / BSPLIN
 from . import orient  # noqa: F401,E402  (registers the A3= B3= C3= orientation reader)
 
 __all__ = ["Word", "ModalState", "Block", "Chain", "Program", "read_program", "read_file",
-           "read_blocks", "file_lines", "find_chains", "stream_items", "MM_PER_INCH"]
+           "read_blocks", "read_items", "file_lines", "file_chunks", "find_chains", "stream_items",
+           "MM_PER_INCH"]
 
 CHUNK_BYTES = 1 << 22
 """Bytes read at a time by :func:`file_lines`."""
@@ -174,6 +175,60 @@ def read_blocks(lines: Iterable[str], filename: str = "<stdin>") -> BlockReader:
     their terminators (:func:`file_lines`, :func:`split_lines`, an open text file read with
     ``newline=""`` whose lines end in ``\\n``). Exactly the blocks of :func:`read_program`."""
     return BlockReader(lines, filename)
+
+
+class ItemReader(BlockReader):
+    """An iterator of the blocks and :class:`~nurbspost.gcode.runs.MoveRun` objects of a
+    program given as text chunks (see :func:`read_items`)."""
+
+    def __init__(self, chunks: Iterable[str], filename: str = "<stdin>"):
+        from .runs import interpret_items
+
+        self.filename = filename
+        self._it = _Interpreter(filename)
+        self._gen = interpret_items(self._it, chunks)
+
+
+def read_items(chunks: Iterable[str], filename: str = "<stdin>") -> ItemReader:
+    """The program of the text ``chunks`` (:func:`file_chunks`; any split of the text after
+    line ends, such as ``[text]``) as :class:`Block` objects and, for runs of plain G1 lines,
+    :class:`~nurbspost.gcode.runs.MoveRun` objects (one per run: positions as an array, no
+    Block per line). :func:`nurbspost.gcode.runs.expand` turns them into exactly the blocks of
+    :func:`read_blocks`."""
+    return ItemReader(chunks, filename)
+
+
+def file_chunks(path, chunk: int = CHUNK_BYTES) -> Iterator[str]:
+    """The text of a file (``"-"``: standard input) in pieces of about ``chunk`` bytes, each
+    ending with a line end but the last, decoded UTF-8 with ``surrogateescape``; joined they
+    are the text :func:`file_lines` splits. Raises :class:`InputError` if the file cannot be
+    read."""
+    name = str(path)
+    if name == "-":
+        fh = sys.stdin.buffer
+    else:
+        try:
+            fh = open(path, "rb")
+        except OSError as exc:
+            raise InputError(name, None, exc.strerror or str(exc)) from None
+    try:
+        rest = b""
+        while True:
+            data = fh.read(chunk)
+            if not data:
+                break
+            data = rest + data
+            cut = data.rfind(b"\n") + 1
+            if cut == 0:
+                rest = data
+                continue
+            rest = data[cut:]
+            yield data[:cut].decode("utf-8", errors="surrogateescape")
+        if rest:
+            yield rest.decode("utf-8", errors="surrogateescape")
+    finally:
+        if fh is not sys.stdin.buffer:
+            fh.close()
 
 
 def file_lines(path, chunk: int = CHUNK_BYTES) -> Iterator[str]:

@@ -165,7 +165,7 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
     :func:`fit_program_whole`. ``jobs`` processes fit the chains (:mod:`.pool`; the same
     bytes for any number).
     """
-    from ..gcode.reader import file_lines, read_blocks
+    from ..gcode.reader import file_chunks, read_items
     from .io import atomic_output, read_text, write_atomic
 
     t0 = time.perf_counter()
@@ -179,7 +179,7 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
         return run.report
     from .regions import RegionLog, report_chunks
 
-    blocks = read_blocks(file_lines(input), input)
+    blocks = read_items(file_chunks(input), input)     # runs of plain G1 lines as arrays
     kw = {} if window is None else {"window": window}
     try:
         with atomic_output(output) as write:

@@ -33,11 +33,15 @@ class _Lite:
 
 def _pack(chain):
     blocks = chain.blocks
-    pos = np.empty((len(blocks) + 1, 6))
-    pos[0] = blocks[0].start
-    pos[1:] = [b.end for b in blocks]
-    texts = [b.text for b in blocks]
-    nos = [b.line_no for b in blocks]
+    if hasattr(blocks, "positions"):        # gcode.chains.ChainLines: consecutive lines
+        pos, texts = blocks.positions(), list(blocks.texts)
+        nos = list(range(blocks.line_no, blocks.line_no + len(texts)))
+    else:
+        pos = np.empty((len(blocks) + 1, 6))
+        pos[0] = blocks[0].start
+        pos[1:] = [b.end for b in blocks]
+        texts = [b.text for b in blocks]
+        nos = [b.line_no for b in blocks]
     chain.blocks = None
     return chain, pos, texts, nos
 

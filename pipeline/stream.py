@@ -203,7 +203,7 @@ class _Chain:
     """The chain being read: its pending blocks and what is fixed at its start."""
 
     def __init__(self, run: ChainRun, index: int):
-        self.blocks = list(run.blocks)
+        self.blocks = run.blocks.copy()     # gcode.chains.ChainLines: arrays, no Block per line
         self.feed = run.feed
         self.index = index
         first = run.blocks[0]
@@ -220,6 +220,8 @@ class _Chain:
 
 
 def _points(blocks) -> np.ndarray:
+    if hasattr(blocks, "points"):           # gcode.chains.ChainLines
+        return blocks.points()
     pts = np.empty((len(blocks) + 1, 3))
     pts[0] = blocks[0].start[:3]
     pts[1:] = [b.end[:3] for b in blocks]

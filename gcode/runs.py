@@ -1,0 +1,313 @@
+"""The run reader: runs of plain G1 lines read as arrays, everything else line by line.
+
+Finishing programs are mostly long runs of lines such as ``N120 G01 X1.25 Y-3.5 Z.1 F800``.
+:func:`interpret_items` finds maximal runs of *plain lines* in a chunk of program text with one
+regular expression and reads each run at once with numpy: the numbers by ``numpy.fromstring``
+(correctly rounded, the same floats as ``float``), the positions by forward fill (G90) or a
+running sum (G91) per axis. A run becomes one :class:`MoveRun` (its positions as an (m, 6)
+array, its line texts, its first line number), not a Block per line. Every other line - and
+every plain line the rule below does not admit - goes through the interpreter's line path
+(:meth:`~nurbspost.gcode.interpreter._Interpreter.lines`), so the modal semantics and the
+error messages are those of the line path by construction.
+
+Plain line (the regular expression :data:`PLAIN_RUN`)
+    optional blanks, an optional ``N`` word (digits), an optional ``G1`` word (``G1``,
+    ``G01``, ``G001``), then one or more words of the letters X Y Z F (either case, blanks
+    allowed between a letter and its number and between words), optional blanks, and the end
+    of the line (``\\n`` or ``\\r\\n``; the end of the text for an unterminated last line).
+    No comment, no other letter, no rotary word, nothing else.
+
+A plain line is read into a run only if, with the modal state before it, the line path would
+make it a fittable G1 move (:attr:`~nurbspost.gcode.model.Block.fittable`): the motion mode is
+G1 (from the state, or the run's first line has a G1 word), G94, G40, no coordinate transform,
+the current XYZ known, outside a curve and before program end; and the line has an axis word,
+no repeated letter, no negative feed and only finite numbers. A line where any of this fails
+is read by the line path (which raises the same error at the same line, or reads it as the
+controller would), and the run goes on after it. A run has one feed: a line whose F changes
+the feed starts the next run.
+
+:class:`MoveRun` gives exactly the blocks the line path makes (:meth:`MoveRun.blocks`; the
+tests compare them field by field on the corpus and on generated programs).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from .elements import _line
+from .model import Block, ModalState
+
+_NUM = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)"
+PLAIN_RUN = re.compile(
+    r"(?:^[ \t]*(?:[Nn][ \t]*[0-9]+[ \t]*)?(?:[Gg][ \t]*0*1[ \t]*)?"
+    rf"(?:[XxYyZzFf][ \t]*{_NUM}[ \t]*)+\r?(?:\n|\Z))+", re.MULTILINE)
+"""Maximal runs of plain lines (see the module text)."""
+_HAS_G = re.compile(r"^[ \t]*(?:[Nn][ \t]*[0-9]+[ \t]*)?[Gg]", re.MULTILINE)
+
+# letter codes of the plain-line letters: X Y Z F G N (either case); -1 otherwise
+_X, _Y, _Z, _F, _G, _N = range(6)
+_CODE = np.full(256, -1, dtype=np.int8)
+for _i, _c in enumerate("XYZFGN"):
+    _CODE[ord(_c)] = _CODE[ord(_c.lower())] = _i
+# letters, tabs and line ends become blanks: the numbers stay, in order
+_BLANK = bytes(32 if (chr(i).isalpha() or chr(i) in "\t\r\n") else i for i in range(256))
+
+MIN_RUN = 2
+"""Shorter candidate runs are left to the line path (a run costs more than a line there)."""
+
+
+class MoveRun:
+    """``m`` consecutive plain G1 lines read at once (see the module text).
+
+    ``index``/``line_no``: block index and line number of the first line (the lines are
+    consecutive); ``text``: the lines' text joined, terminators included (so writing it is the
+    passthrough of all of them); ``start``: the position (6,) before the first line (the
+    previous block's end array: its identity with the program's origin is kept, as
+    :func:`~nurbspost.gcode.chains.find_chains` needs); ``ends`` (m, 6): the end position of
+    every line (mm, absolute, read-only); ``state``: the modal state of the first line (motion
+    G1, the run's ``feed``); ``f_word`` (m,) bool: the lines that have an F word (all of the
+    run's one feed); ``last``: the end of the last line (the array the next block starts
+    from). Every line is fittable."""
+
+    __slots__ = ("index", "line_no", "text", "start", "ends", "state", "f_word", "last",
+                 "_texts")
+
+    def __init__(self, index, line_no, text, start, ends, state, f_word, last, texts=None):
+        self.index, self.line_no, self.text, self.start = index, line_no, text, start
+        self.ends, self.state, self.f_word, self._texts = ends, state, f_word, texts
+        self.last = last
+
+    def __len__(self) -> int:
+        return len(self.ends)
+
+    @property
+    def feed(self):
+        return self.state.feed
+
+    @property
+    def texts(self) -> list:
+        """The line texts with their terminators."""
+        if self._texts is None:
+            parts = self.text.split("\n")
+            last = parts.pop()
+            t = [p + "\n" for p in parts]
+            if last:
+                t.append(last)
+            self._texts = t
+        return self._texts
+
+    def split(self, k: int) -> tuple:
+        """``(lines [0, k), lines [k, m))`` as two runs (``0 < k < m``)."""
+        texts = self.texts
+        a, b = texts[:k], texts[k:]
+        st = self.state
+        mid = self.ends[k - 1]
+        st2 = ModalState(st.units, st.distance, st.arc_distance, st.plane, st.motion,
+                         st.feed_mode, st.feed, self.ends[k], st.cutter_comp, st.tool_length,
+                         st.coord_system)
+        return (MoveRun(self.index, self.line_no, "".join(a), self.start, self.ends[:k],
+                        self.state, self.f_word[:k], mid, a),
+                MoveRun(self.index + k, self.line_no + k, "".join(b), mid, self.ends[k:], st2,
+                        self.f_word[k:], self.last, b))
+
+    def block(self, j: int, start=None, end=None) -> Block:
+        """The Block of line ``j`` (as the line path makes it)."""
+        st = self.state
+        m = len(self.ends)
+        if end is None:
+            end = self.last if j == m - 1 else self.ends[j]
+        if start is None:
+            start = self.start if j == 0 else self.ends[j - 1]
+        ns = ModalState(st.units, st.distance, st.arc_distance, st.plane, "G1", st.feed_mode,
+                        st.feed, end, st.cutter_comp, st.tool_length, st.coord_system)
+        return Block(self.index + j, self.line_no + j, self.texts[j], None, (), ns, start, end,
+                     "G1", _line(start[:3], end[:3]), True,
+                     st.feed if self.f_word[j] else None)
+
+    def blocks(self) -> list:
+        """The Blocks of all lines (each block's start the previous block's end array)."""
+        ends = self.ends
+        m = len(ends)
+        rows = [self.start] + [ends[j] for j in range(m - 1)] + [self.last]
+        return [self.block(j, rows[j], rows[j + 1]) for j in range(m)]
+
+
+def expand(items):
+    """The Blocks of a stream of Blocks and :class:`MoveRun` objects."""
+    for item in items:
+        if type(item) is MoveRun:
+            yield from item.blocks()
+        else:
+            yield item
+
+
+def interpret_items(it, chunks):
+    """Blocks and :class:`MoveRun` objects of a program given as text ``chunks`` (each ending
+    with a line end, but the last; see :func:`nurbspost.gcode.reader.file_chunks`), read by
+    the interpreter ``it``; exactly the lines of ``it.blocks`` of the same text."""
+    from .interpreter import split_lines
+
+    idx = 0
+    first = True
+    finditer = PLAIN_RUN.finditer
+    for chunk in chunks:
+        if not chunk:
+            continue
+        if first and "\n" not in chunk:      # the whole text (classic Mac \r lines?)
+            yield from it.lines(split_lines(chunk), idx)
+            first = False
+            continue
+        first = False
+        at = 0
+        for m in finditer(chunk):
+            a, b = m.span()
+            if a > at:
+                gap = _split(chunk[at:a])
+                yield from it.lines(gap, idx)
+                idx += len(gap)
+            at = b
+            idx = yield from _run(it, m.group(), idx)
+        if at < len(chunk):
+            gap = _split(chunk[at:])
+            yield from it.lines(gap, idx)
+            idx += len(gap)
+    it.finish()
+
+
+def _split(text: str) -> list:
+    parts = text.split("\n")
+    last = parts.pop()
+    out = [p + "\n" for p in parts]
+    if last:
+        out.append(last)
+    return out
+
+
+def _run(it, text: str, idx: int):
+    """Read the candidate run ``text`` (lines from index ``idx``); returns the next index."""
+    lines = None
+    m_all = text.count("\n") + (0 if text.endswith("\n") else 1)
+    if m_all < MIN_RUN or it.ended or it.curve is not None or it.transform:
+        lines = _split(text)
+        yield from it.lines(lines, idx)
+        return idx + len(lines)
+    data = text.encode("ascii")
+    b = np.frombuffer(data, dtype=np.uint8)
+    ends_at = np.flatnonzero(b == 10)
+    if len(ends_at) < m_all:
+        ends_at = np.append(ends_at, len(b) - 1)
+    starts_at = np.empty(m_all, dtype=np.int64)
+    starts_at[0] = 0
+    starts_at[1:] = ends_at[:-1] + 1
+    codes = _CODE[b]
+    at = np.flatnonzero(codes >= 0)
+    code = codes[at]
+    line = np.searchsorted(ends_at, at)
+    vals = np.fromstring(data.translate(_BLANK), sep=" ")
+    if len(vals) != len(at):                     # never (the grammar has a number per letter)
+        lines = _split(text)
+        yield from it.lines(lines, idx)
+        return idx + len(lines)
+    # lines the run cannot take (the line path reads them): a repeated letter, no axis word,
+    # a number out of range, a negative feed
+    count = np.bincount(line * 6 + code, minlength=6 * m_all).reshape(m_all, 6)
+    bad = (count > 1).any(axis=1) | (count[:, :3].sum(axis=1) == 0)
+    notfin = ~np.isfinite(vals)
+    if notfin.any():
+        bad[line[notfin]] = True
+    isf = code == _F
+    neg = isf & (vals < 0)
+    if neg.any():
+        bad[line[neg]] = True
+    has_g = count[:, _G] > 0
+    k = 0
+    while k < m_all:
+        st = it.state
+        ok = (not it.ended and it.curve is None and not it.transform and it.known
+              and st.feed_mode == "G94" and st.cutter_comp == "G40")
+        if ok and st.motion != "G1" and not has_g[k]:
+            ok = False
+        if not ok or bad[k]:
+            # one line by the line path
+            t = text[starts_at[k]:ends_at[k] + 1]
+            yield from it.lines([t], idx + k)
+            k += 1
+            continue
+        # the longest stretch from k without a bad line
+        nb = np.flatnonzero(bad[k:])
+        stop = k + int(nb[0]) if len(nb) else m_all
+        yield from _emit(it, text, idx, k, stop, starts_at, ends_at, line, code, vals, has_g)
+        k = stop
+    return idx + m_all
+
+
+def _emit(it, text, idx, k, stop, starts_at, ends_at, line, code, vals, has_g):
+    """Runs of the good lines ``[k, stop)``: positions, feeds, state; split where F changes."""
+    st = it.state
+    sc = 25.4 if st.units == "G20" else 1.0
+    lo = np.searchsorted(line, k)
+    hi = np.searchsorted(line, stop)
+    ln = line[lo:hi] - k
+    cd = code[lo:hi]
+    vv = vals[lo:hi]
+    m = stop - k
+    start = st.position
+    ends = np.empty((m, 6))
+    ends[:, 3:] = it.cur[3:]
+    incremental = st.distance == "G91"
+    for c in (_X, _Y, _Z):
+        sel = cd == c
+        L = ln[sel]
+        v = vv[sel] * sc if sc != 1.0 else vv[sel]
+        s0 = it.cur[c]
+        if len(L) == 0:
+            ends[:, c] = s0
+            continue
+        if incremental:
+            acc = np.empty(len(v) + 1)
+            acc[0] = s0
+            acc[1:] = v
+            v = np.cumsum(acc)[1:]          # sequential: the line path's additions in order
+        pick = np.full(m, -1, dtype=np.int64)
+        pick[L] = np.arange(len(L))
+        np.maximum.accumulate(pick, out=pick)
+        col = np.where(pick >= 0, v[np.maximum(pick, 0)], s0)
+        ends[:, c] = col
+    sel = cd == _F
+    f_word = np.zeros(m, dtype=bool)
+    cuts = []
+    feeds = {}
+    if sel.any():
+        LF = ln[sel]
+        fv = vv[sel] * sc if sc != 1.0 else vv[sel]
+        f_word[LF] = True
+        prev = np.empty(len(fv))
+        prev[0] = np.nan if st.feed is None else st.feed
+        prev[1:] = fv[:-1]
+        ch = np.flatnonzero(fv != prev)
+        for j in ch:
+            cuts.append(int(LF[j]))
+            feeds[int(LF[j])] = float(fv[j])
+    if has_g[k:stop].any():
+        it.last_basic = "G1"
+        it.cycle_initial = it.cycle_r = None
+    ends.setflags(write=False)
+    bounds = ([0] if not cuts or cuts[0] != 0 else []) + cuts + [m]
+    feed = st.feed
+    prev_end = start
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        feed = feeds.get(a, feed)
+        e = ends[a:b]
+        ta, tb = starts_at[k + a], ends_at[k + b - 1] + 1
+        ns = ModalState(st.units, st.distance, st.arc_distance, st.plane, "G1", st.feed_mode,
+                        feed, e[0], st.cutter_comp, st.tool_length, st.coord_system)
+        last = e[-1]
+        yield MoveRun(idx + k + a, idx + k + a + 1, text[ta:tb], prev_end, e, ns, f_word[a:b],
+                      last)
+        prev_end = last
+    it.state = ModalState(st.units, st.distance, st.arc_distance, st.plane, "G1", st.feed_mode,
+                          feed, last, st.cutter_comp, st.tool_length, st.coord_system)
+    it.cur = last.tolist()
+    it.n_lines = idx + stop
