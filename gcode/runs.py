@@ -36,6 +36,7 @@ import re
 
 import numpy as np
 
+from . import interpreter as _interp
 from .elements import _line
 from .model import Block, ModalState
 
@@ -225,8 +226,9 @@ def _run(it, text: str, idx: int):
     k = 0
     while k < m_all:
         st = it.state
+        # the line path's own fittable rule (G94, G40, ...) for a plain G1 line in this state
         ok = (not it.ended and it.curve is None and not it.transform and it.known
-              and st.feed_mode == "G94" and st.cutter_comp == "G40")
+              and _interp.is_fittable("G1", True, False, False, st, False, None, None))
         if ok and st.motion != "G1" and not has_g[k]:
             ok = False
         if not ok or bad[k]:
@@ -287,9 +289,14 @@ def _emit(it, text, idx, k, stop, starts_at, ends_at, line, code, vals, has_g):
         prev[0] = np.nan if st.feed is None else st.feed
         prev[1:] = fv[:-1]
         ch = np.flatnonzero(fv != prev)
+        raw = vv[sel]
         for j in ch:
-            cuts.append(int(LF[j]))
-            feeds[int(LF[j])] = float(fv[j])
+            a = int(LF[j])
+            line_no = idx + k + a + 1
+            cuts.append(a)
+            # the line path's F rule: the same float as fv[j] (checked), and its errors
+            feeds[a] = _interp.feed_value(float(raw[j]), st.feed_mode, sc, it.filename, line_no)
+            assert feeds[a] == fv[j]
     if has_g[k:stop].any():
         it.last_basic = "G1"
         it.cycle_initial = it.cycle_r = None
