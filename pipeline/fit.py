@@ -139,7 +139,7 @@ def fit_program(program: Program, options: FitOptions = FitOptions(),
     number of cutter points of each fitted piece (a progress bar). Programs with rotary (tool)
     chains (:func:`tool_chains_of`) are fitted by :func:`fit_program_whole`.
     """
-    if options.format != "g06.2" or _tool_chains_cached(program, options):
+    if _tool_chains_cached(program, options):
         return fit_program_whole(program, options, on_progress)
     t0 = time.perf_counter()
     chunks: list = []
@@ -169,9 +169,8 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
     from .io import atomic_output, read_text, write_atomic
 
     t0 = time.perf_counter()
-    if input == "-" or options.format != "g06.2":
-        # stdin cannot be read twice (see below); the dialects' context lines go before the
-        # move into a chain, which streaming has written already: read the program whole
+    if input == "-":
+        # stdin cannot be read twice (see below): read the program whole
         run = fit_program(read_program(read_text(input), input), options, on_progress)
         write_atomic(output, [run.text])
         if report:

@@ -4,8 +4,9 @@
 writes every block that is not part of a chain at once, byte for byte, and fits each chain
 (:func:`nurbspost.gcode.chains.stream_items`) as soon as it ends, or window by window when it is
 longer than ``window`` blocks; each window's output is checked before it is written. It
-writes G06.2; programs in other dialects or with rotary (tool) chains are fitted as a whole
-(:func:`nurbspost.pipeline.fit.fit_program_whole`).
+writes G06.2 and the other dialects (``g5``, ``g5.2``, ``bspline``: their context lines around
+chains by :mod:`nurbspost.pipeline.dialect_output`); programs with rotary (tool) chains or
+orientation vectors are fitted as a whole (:func:`nurbspost.pipeline.fit.fit_program_whole`).
 
 Seam rule (chains longer than one window)
     A window of ``window`` blocks is fitted as a chain; the pieces after its last *corner* join
@@ -18,40 +19,17 @@ Seam rule (chains longer than one window)
     exactly as a whole: their output does not depend on the window.
 
 Self-check
-    Each window's output text is read back with the project's reader (after a prefix that puts
-    the reader at the window's start: units, G90/G91, position) and every written curve is
-    measured against the cutter points it replaced, in the order both were made (the fit pieces
-    and the read-back G06.2 curves pair up one to one):
+    Each window's output is read back and checked before it is written
+    (:mod:`nurbspost.pipeline.window_check`).
 
-    (a) every cutter point of the piece within ``tol`` of the read-back curve: Newton projection
-        (:meth:`~nurbspost.core.curve.NurbsCurve.project`) from the point's chord-length
-        parameter on the curve's domain, and, where that is not within ``tol``, from the
-        curve's own robust seeds. A foot point on the curve gives an upper bound of the
-        distance to the whole path, so the check never passes a point that is out.
-    (b) every point of the curve within the contour band of the piece's own polyline, from the
-        same correspondence: the curve between two points' foot parameters against the segment
-        between them and its neighbours (:func:`~nurbspost.core.distance.piece_band_bound`:
-        convexity along short chords plus their sagitta, linear cost), and where that bound is
-        not enough against the whole polyline of the piece
-        (:func:`~nurbspost.core.distance.curve_polyline_deviation`).
-
-    Both measure a piece against its own points only, which is stricter than measuring it
-    against the whole path: if every piece passes, so does the whole program. A piece that
-    fails stays G01, byte for byte (``kept_g01 = "self-check"``, ``self_check_um``). Lines are
-    never lost: every block outside the chains is written as it is read, and the kept blocks of
-    each window are checked to be in its read-back output in order (else FitCheckError).
 """
 
 from __future__ import annotations
 
-import contextlib
-import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
-from ..core.distance import chord_foot_points, curve_polyline_deviation, piece_band_bound
-from ..core.errors import FitCheckError, InputError
 from ..core.dialect_fit import dialect_counts, plan_chain
 from ..core.fit import ChainFit, FitPiece, Quantizer, fit_chain
 from ..core.segment import estimate_chord_tolerance
@@ -59,16 +37,15 @@ from ..gcode.chains import ChainRun, stream_items
 from ..gcode.dialects import line_count, quantizer_for, writer_for
 from ..gcode.fanuc import run_lines, units_scale
 from ..gcode.program import chain_lines, coordinate_decimals_of
-from ..gcode.reader import read_program
-from ..gcode.verify import RESOLUTION_MM
 from .options import FitOptions
+from .stream_state import Phases, StreamResult, _NoPhases  # noqa: F401 (re-exported)
+from .window_check import (BAND_SAGITTA_MM, check_kept, measure_pieces, read_back,
+                           sweep_window)
 
 KNOT_DECIMALS = 4
 """Decimals of the knots written in G06.2 blocks."""
 WINDOW = 1 << 15
 """Blocks of a chain fitted at a time (memory is bounded by this, not by the program)."""
-BAND_SAGITTA_MM = 1e-4
-"""Sagitta of the chords of the contour-band bound (b): the figure is exact to about this."""
 
 
 _SMALLEST_CURVE_LINES = {"g06.2": 8, "g5": 1, "g5.2": 1, "bspline": 3}
@@ -130,73 +107,19 @@ class NeedsWholeProgram(Exception):
     (:func:`nurbspost.pipeline.fit.fit_program_whole`)."""
 
 
+def _states_vector(text: str) -> bool:
+    """A line with an orientation vector (``A3=``): such programs are fitted whole."""
+    from ..gcode.verify import _states_vector as states
+
+    return "=" in text and states(text)
+
+
 def _has_rotary_move(b) -> bool:
     t = b.text
     if b.motion != "G1" or not ("A" in t or "B" in t or "C" in t or "a" in t or "b" in t
                                 or "c" in t):
         return False
     return any(w.letter in "ABC" for w in b.words)
-
-
-class Phases:
-    """Wall time per phase (``read``, ``fit``, ``check``, ``write``), for the benchmark.
-
-    ``enter(name)`` switches the current phase and returns the previous one; ``on_switch`` (if
-    given) is called with the new phase name (the benchmark samples memory per phase)."""
-
-    def __init__(self, on_switch=None):
-        self.seconds: dict = {}
-        self.current = None
-        self._t = time.perf_counter()
-        self._on_switch = on_switch
-
-    def enter(self, name):
-        now = time.perf_counter()
-        prev = self.current
-        if prev is not None:
-            self.seconds[prev] = self.seconds.get(prev, 0.0) + now - self._t
-        self._t = now
-        self.current = name
-        if self._on_switch is not None:
-            self._on_switch(name)
-        return prev
-
-    @contextlib.contextmanager
-    def phase(self, name):
-        prev = self.enter(name)
-        try:
-            yield
-        finally:
-            self.enter(prev)
-
-
-class _NoPhases:
-    def enter(self, name):
-        return None
-
-    @contextlib.contextmanager
-    def phase(self, name):
-        yield
-
-
-@dataclass
-class StreamResult:
-    """Figures of a streamed fit (the fit report without ``seconds``: see :func:`report`)."""
-
-    filename: str
-    input_lines: int = 0
-    output_lines: int = 0
-    chains: int = 0
-    points_in: int = 0
-    nurbs_blocks: int = 0
-    nurbs_curves: int = 0
-    control_points: int = 0
-    max_deviation_mm: float = 0.0
-    max_path_deviation_mm: float = 0.0
-    units: str = "G21"
-    regions: list = field(default_factory=list)
-    fits: list = field(default_factory=list)
-    dialect: dict | None = None     # dialect_counts of the output (report key "dialect")
 
 
 class _Chain:
@@ -256,11 +179,15 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
         Returns the program's units (``"G20"`` once any block selected inch) after the last block.
     whole_on_rotary : bool
         Raise :class:`NeedsWholeProgram` at the first G01 move with rotary words (the caller
-        then fits the program as a whole; a chain never has rotary words).
+        then fits the program as a whole; a chain never has rotary words), and, in other
+        formats than G06.2, at the first line with an orientation vector (``A3=``: BSPLINE
+        writes those chains as dual curves, :mod:`nurbspost.gcode.orient`).
     jobs : int
         Processes fitting chains at once (:mod:`nurbspost.pipeline.pool`); 1 fits in this
         process. The output is the same bytes for any ``jobs``: a chain that fits in one window
-        is fitted and checked in a worker, everything is written in input order.
+        is fitted and checked in a worker, everything is written in input order. G06.2 only:
+        the other dialects are fitted in this process (their context lines need each chain's
+        fit before the lines ahead of it are written).
     regions : list-like, optional
         Receives the report's region entries (``append``/``extend``), e.g. a
         :class:`~nurbspost.pipeline.regions.RegionLog` that keeps them on disk; default a list.
@@ -281,7 +208,12 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
     chain = None
     progress = on_progress or (lambda n: None)
     pool = None
-    if jobs > 1 and not keep_fits:
+    dout = None
+    if options.format != "g06.2":      # context lines around chains (pipeline/dialect_output.py)
+        from .dialect_output import DialectOutput
+        dout = DialectOutput(options.format, options.tol, write)
+        emit = write
+    elif jobs > 1 and not keep_fits:
         from .pool import ChainPool
         pool = ChainPool(jobs, options, filename, write, res, progress)
         emit = pool.text
@@ -296,18 +228,26 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
             except StopIteration:
                 break
             if type(item) is not ChainRun:
-                if whole_on_rotary and _has_rotary_move(item):
+                if whole_on_rotary and (_has_rotary_move(item) or
+                                        (dout is not None and _states_vector(item.text))):
                     raise NeedsWholeProgram(item.line_no)
                 res.input_lines += 1
                 text = item.text
                 if nl is None and text[-1:] == "\n":
                     nl = "\r\n" if text[-2:] == "\r\n" else "\n"
                 ph.enter("write")
-                emit(text)
+                if dout is None:
+                    emit(text)
+                else:
+                    dout.block(item)
                 n_out += 1
                 ph.enter("read")
                 continue
             run = item
+            if whole_on_rotary and dout is not None:
+                for b in run.blocks:
+                    if _states_vector(b.text):
+                        raise NeedsWholeProgram(b.line_no)
             res.input_lines += len(run.blocks)
             if nl is None:
                 for b in run.blocks:
@@ -331,16 +271,19 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
                     chain = None
             elif run.last:
                 n_out += _fit_window(chain, True, options, nl or "\n", emit, res, ph, progress,
-                                     keep_fits)
+                                     keep_fits, dout)
                 chain = None
             elif len(chain.blocks) >= window:
                 n_out += _fit_window(chain, False, options, nl or "\n", emit, res, ph,
-                                     progress, keep_fits)
+                                     progress, keep_fits, dout)
             ph.enter("read")
         if pool is not None:
             ph.enter("fit")
             pool.finish()
             n_out += pool.lines_written
+        if dout is not None:
+            dout.flush()
+            n_out += dout.extra
     finally:
         if pool is not None:
             pool.close()
@@ -352,9 +295,10 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
 
 
 def _fit_window(chain: _Chain, final: bool, options: FitOptions, nl: str, write, res, ph,
-                progress, keep_fits) -> int:
+                progress, keep_fits, dout=None) -> int:
     """Fit the pending blocks of ``chain`` (all of them if ``final``, else up to the seam),
-    check and write the output; returns the number of lines written."""
+    check and write the output (through ``dout``, a :class:`.dialect_output.DialectOutput`,
+    for other dialects than G06.2); returns the number of chain lines written."""
     ph.enter("fit")
     blocks = chain.blocks
     points = _points(blocks)
@@ -388,8 +332,13 @@ def _fit_window(chain: _Chain, final: bool, options: FitOptions, nl: str, write,
     if not whole:
         progress(cut)
     ph.enter("write")
-    for line in lines:
-        write(line)
+    if dout is None:
+        for line in lines:
+            write(line)
+    else:
+        dout.chain(lines, any(p.curve is not None for p in fit.pieces), chain.state.units, nl,
+                   not chain.all_points, final)
+        dout.scan(out_blocks)
     # figures
     res.points_in += cut + (1 if not chain.all_points else 0)
     res.max_deviation_mm = max(res.max_deviation_mm, dev)
@@ -446,91 +395,37 @@ def _keep_whole_chain(chain: _Chain, res: StreamResult) -> None:
 
 def _checked_output(chain, blocks, points, fit, options, nl, filename):
     """``(fit, lines, max_point_dev, max_path_dev)``: the window's output lines after the
-    self-check (pieces that fail it turned back into G01)."""
-    writer = writer_for(options.format, options.tol)
+    self-check (:mod:`.window_check`; pieces that fail it turned back into G01)."""
+    fmt = options.format
     lines = list(chain_lines(blocks, points, chain.feed, fit, nl=nl, decimals=chain.decimals,
-                             knot_decimals=KNOT_DECIMALS, writer=writer))
-    curves = [i for i, p in enumerate(fit.pieces) if p.curve is not None]
-    if not curves:            # the output is the blocks themselves
-        _check_kept(blocks, fit, lines, nl, filename)
+                             knot_decimals=KNOT_DECIMALS, writer=writer_for(fmt, options.tol)))
+    if not any(p.curve is not None for p in fit.pieces):   # the output is the blocks themselves
+        check_kept(blocks, fit, lines, nl, filename)
         return fit, lines, 0.0, 0.0
-    written, passed = _read_back(lines, blocks[0], chain.state, filename)
-    _check_kept(blocks, fit, passed, nl, filename)
-    limit = options.tol + RESOLUTION_MM
-    band = options.band + RESOLUTION_MM
-    failing = {}
-    dev = path_dev = 0.0
-    if len(written) != len(curves):
-        failing = {i: float("nan") for i in curves}
+    written, passed, out = read_back(lines, blocks[0], chain.state, filename, fmt)
+    check_kept(blocks, fit, passed, nl, filename)
+    if fmt == "g06.2":
+        failing, dev, path_dev = measure_pieces(fit, written, points, options.tol, options.band)
     else:
-        for i, curve in zip(curves, written):
-            piece = fit.pieces[i]
-            pts = points[piece.start:piece.end + 1]
-            u, d = chord_foot_points(curve, pts, limit)
-            p = piece_band_bound(curve, pts, u, sagitta_tol=BAND_SAGITTA_MM)
-            if p > band:      # the own-segment bound is not enough: the whole piece polyline
-                p = min(p, float(curve_polyline_deviation(curve, pts, resolution=1e-4,
-                                                          floor=0.5 * options.band).max()))
-            if d <= limit and p <= band:
-                dev, path_dev = max(dev, d), max(path_dev, p)
-            else:
-                failing[i] = d
-    if failing:
-        new = []
-        for i, piece in enumerate(fit.pieces):
-            if i in failing:
-                stats = dict(piece.stats, kept_g01="self-check",
-                             self_check_um=round(1e3 * failing[i], 3))
-                piece = FitPiece(piece.start, piece.end, None, 0.0, piece.join, stats)
-            new.append(piece)
-        fit = ChainFit(tuple(new))
-        lines = list(chain_lines(blocks, points, chain.feed, fit, nl=nl, decimals=chain.decimals,
-                                 knot_decimals=KNOT_DECIMALS,
-                                 writer=writer_for(options.format, options.tol)))
-        if any(p.curve is not None for p in fit.pieces):
-            _check_kept(blocks, fit, _read_back(lines, blocks[0], chain.state, filename)[1], nl,
-                        filename)
-        else:
-            _check_kept(blocks, fit, lines, nl, filename)
+        ok, dev, path_dev = sweep_window(blocks, out, options.tol, options.band)
+        failing = {} if ok else {i: dev for i, p in enumerate(fit.pieces) if p.curve is not None}
+    if not failing:
+        return fit, lines, dev, path_dev
+    new = []
+    for i, piece in enumerate(fit.pieces):
+        if i in failing:
+            stats = dict(piece.stats, kept_g01="self-check",
+                         self_check_um=round(1e3 * failing[i], 3))
+            piece = FitPiece(piece.start, piece.end, None, 0.0, piece.join, stats)
+        new.append(piece)
+    fit = ChainFit(tuple(new))
+    lines = list(chain_lines(blocks, points, chain.feed, fit, nl=nl, decimals=chain.decimals,
+                             knot_decimals=KNOT_DECIMALS, writer=writer_for(fmt, options.tol)))
+    if any(p.curve is not None for p in fit.pieces):
+        check_kept(blocks, fit, read_back(lines, blocks[0], chain.state, filename, fmt)[1], nl,
+                   filename)
+    else:
+        check_kept(blocks, fit, lines, nl, filename)
+    if fmt != "g06.2":
+        dev = path_dev = 0.0
     return fit, lines, dev, path_dev
-
-
-def _read_back(lines, first_block, state, filename) -> list:
-    """The G06.2 curves of a window's output ``lines``, read by the project's reader after a
-    prefix that starts it where the window starts (units, distance mode, position)."""
-    out = _read_window(_prefix(first_block, state), lines, filename)
-    return ([b.element for b in out if b.motion == "G6.2" and b.element is not None],
-            [b.text for b in out if b.motion != "G6.2"])
-
-
-def _prefix(first_block, state) -> list:
-    """Lines that put the reader where a window starts: units, distance mode, position."""
-    x, y, z = (float(v) for v in first_block.start[:3])
-    prefix = ["G21 G90 G94 G17\n", f"G00 X{x:.12f} Y{y:.12f} Z{z:.12f}\n"]
-    if state.units == "G20":
-        prefix.append("G20\n")
-    prefix.append("G91 G01\n" if state.distance == "G91" else "G01\n")
-    return prefix
-
-
-def _read_window(prefix, lines, filename) -> list:
-    """The blocks of a window's output ``lines`` read after ``prefix``."""
-    try:
-        prog = read_program("".join(prefix + lines), "<fitted output>")
-    except InputError as exc:
-        raise FitCheckError(f"{filename}: self-check could not read the output back ({exc}); "
-                            "nothing written") from exc
-    return prog.blocks[len(prefix):]
-
-
-def _check_kept(blocks, fit, passed, nl, filename) -> None:
-    """The blocks of pieces kept as G01 are in the output, in order, byte for byte (besides
-    them the output has only curve blocks and the ``G90`` / ``G01`` mode lines around them)."""
-    mode_lines = {"G90" + nl, "G01" + nl, "G91 G01" + nl}
-    got = [t for t in passed if t not in mode_lines]
-    want = [b for p in fit.pieces if p.curve is None for b in blocks[p.start:p.end]]
-    if len(got) != len(want) or any(t != b.text for t, b in zip(got, want)):
-        lost = next((b.line_no for t, b in zip(got + [None] * len(want), want) if t != b.text),
-                    want[-1].line_no if want else blocks[0].line_no)
-        raise FitCheckError(f"{filename}: self-check of the output failed (line {lost} lost); "
-                            "nothing written")
