@@ -32,16 +32,11 @@ class DialectOutput:
         self.writer = writer_for(fmt, tol)
         self.write = write
         self.pending: list = []     # texts from the last motion block since the previous chain
-        self.stated = None          # the program's last path-control statement so far
+        # the program's last path-control statement so far (blocks outside chains only: a
+        # chain's blocks have no G words but G1, gcode.interpreter.is_fittable)
+        self.stated = None
         self.restore = None         # restore lines of the chain being written (context given)
         self.extra = 0
-
-    def scan(self, blocks) -> None:
-        """Blocks of a chain (after its output is written): path statements only."""
-        hint = _PATH_HINT.search
-        for b in blocks:
-            if hint(b.text):
-                self.stated = path_statement(b.words, self.fmt) or self.stated
 
     def block(self, b) -> None:
         """A block outside the chains."""

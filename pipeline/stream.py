@@ -338,7 +338,6 @@ def _fit_window(chain: _Chain, final: bool, options: FitOptions, nl: str, write,
     else:
         dout.chain(lines, any(p.curve is not None for p in fit.pieces), chain.state.units, nl,
                    not chain.all_points, final)
-        dout.scan(out_blocks)
     # figures
     res.points_in += cut + (1 if not chain.all_points else 0)
     res.max_deviation_mm = max(res.max_deviation_mm, dev)
@@ -407,7 +406,7 @@ def _checked_output(chain, blocks, points, fit, options, nl, filename):
     if fmt == "g06.2":
         failing, dev, path_dev = measure_pieces(fit, written, points, options.tol, options.band)
     else:
-        ok, dev, path_dev = sweep_window(blocks, out, options.tol, options.band)
+        ok, dev, path_dev = sweep_window(points, out, options.tol, options.band)
         failing = {} if ok else {i: dev for i, p in enumerate(fit.pieces) if p.curve is not None}
     if not failing:
         return fit, lines, dev, path_dev

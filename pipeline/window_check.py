@@ -73,12 +73,17 @@ def measure_pieces(fit, written, points, tol: float, band: float):
     return failing, dev, path_dev
 
 
-def sweep_window(blocks, out_blocks, tol: float, band: float):
+def sweep_window(points, out_blocks, tol: float, band: float):
     """``(ok, max_point_dev, max_path_dev)``: the sweep of the window's read-back
-    ``out_blocks`` against its input ``blocks`` (see the module text)."""
-    from ..gcode.verify import summarize, verify_summaries
+    ``out_blocks`` against its input polyline, the cutter ``points`` (see the module text)."""
+    from ..core.sampled import PathBuilder
+    from ..gcode.verify import ProgramSummary, summarize, verify_summaries
 
-    v = verify_summaries(summarize(blocks), summarize(out_blocks, keep_texts=True), tol, band)
+    pb = PathBuilder()
+    for a, b in zip(points[:-1], points[1:]):
+        pb.line(a, b)
+    original = ProgramSummary(pb.finish(), [], None, 0, False)
+    v = verify_summaries(original, summarize(out_blocks, keep_texts=True), tol, band)
     return v.point_ok and v.path_ok, v.max_point_deviation_mm, v.max_path_deviation_mm
 
 
