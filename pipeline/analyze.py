@@ -3,22 +3,8 @@ library side; :mod:`nurbspost.cli.analyze` is the click wiring).
 
 The cutting path
 ----------------
-The program is cut into **cutting runs**: maximal sequences of feed moves (G01/G02/G03 and
-G06.2 curves, each with its own programmed feed) that follow each other without a stop.
-Every run is scheduled rest to rest by :mod:`nurbspost.core.feed` (so each run boundary is an
-exact stop). A run ends at
-
-* a rapid (G00) or any other non-feed motion (canned cycles, probing, unknown motion codes),
-* a feed move between unknown coordinates (after G28, G53, a work offset change, ...),
-* a non-motion block with an M word (spindle, coolant, tool change, optional / program stop)
-  or with a G code that stops motion (G04 dwell, G28/G30 homing, G53, G10),
-* a jump in position between two feed moves (G92 / G52 frame changes), more than 1 um.
-
-Comments and blocks that only set modal state or words (``F``, ``S``, ``G17``, ``G90``, ...)
-do not stop the motion. **Rapids are excluded** from the cycle time: it is the cutting time
-only (rapid moves are counted and their length reported, ``rapid_moves`` /
-``rapid_length_mm``, but not timed: their speed is a machine setting, not part of the
-comparison). Dwell times are not added either.
+Runs of feed moves without a stop (:mod:`nurbspost.pipeline.cutting`): each is scheduled rest
+to rest, so each run boundary is an exact stop. **Rapids are excluded** from the cycle time.
 
 Scheduling
 ----------
@@ -53,139 +39,27 @@ JSON output is strict: infinite or undefined values are written as ``null``.
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.curve import NurbsCurve
 from ..core.controller import limit_check, schedule_run
 from ..core.feed import Limit, axis_kinematics, profile_metrics
 from ..core.machine import AXES, Machine, load_machine
-from ..core.path import Arc, Line
+from ..core.path import Line
 from ..gcode.errors import InputError
 from ..gcode.reader import read_program
-from ..gcode.verify import FEED_MOTIONS
+from .analyze_output import (RATIO_KEYS, TABLE_ROWS, ratios, strict,  # noqa: F401 (re-exported)
+                             table_lines, to_json)
+from .cutting import (GAP_MM, STOP_GCODES, CuttingPath, CuttingRun,  # noqa: F401 (re-exported)
+                      cutting_path)
 
-STOP_GCODES = frozenset({"G4", "G28", "G28.1", "G30", "G30.1", "G53", "G10"})
-"""G codes of a non-motion block that stop the motion (dwell, homing, machine coordinates, offsets)."""
-GAP_MM = 1e-3
-"""A feed move starting farther than this from the previous end starts a new run."""
 PROGRESS_RUNS = 50
 """Show a progress bar (on a terminal) from this many cutting runs on."""
 
 JSON_KEYS = ("cycle_time_s", "mean_feed_ratio", "feed_cv", "feed_dips", "min_radius_mm",
              "curvature_limited_share", "peak_accel", "peak_jerk")
-
-
-# ----------------------------------------------------------------------------------------------
-# cutting runs
-# ----------------------------------------------------------------------------------------------
-@dataclass
-class CuttingRun:
-    """Consecutive feed moves scheduled rest to rest."""
-
-    elements: list = field(default_factory=list)
-    feeds: list = field(default_factory=list)        # mm/min, one per element
-    lines: list = field(default_factory=list)        # source line number per element
-    rotary: tuple | None = None   # (slope_max, slope_in, slope_out) (n, 3) deg/mm, or None
-
-    @property
-    def only_lines(self) -> bool:
-        return all(type(e) is Line for e in self.elements)
-
-    @property
-    def first_line(self) -> int:
-        return self.lines[0]
-
-    @property
-    def last_line(self) -> int:
-        return self.lines[-1]
-
-
-@dataclass
-class CuttingPath:
-    runs: list
-    rapid_moves: int = 0
-    rapid_length_mm: float = 0.0
-    counts: dict = field(default_factory=dict)       # elements by kind
-
-
-def _element_length(e) -> float:
-    return float(e.length())
-
-
-def _feed_mm_min(program, b, e, length) -> float:
-    st = b.state
-    f = st.feed
-    if f is None or not f > 0:
-        raise InputError(program.filename, b.line_no, "feed move without a feed rate (no F word so far)" if f is None else f"feed move with a non-positive feed rate F{f:g}")
-    if st.feed_mode == "G93":  # inverse time: the move takes 1/F minutes
-        return float(f) * length
-    if st.feed_mode == "G95":
-        raise InputError(program.filename, b.line_no,
-                         "feed per revolution (G95) cannot be timed without a spindle model")
-    return float(f)
-
-
-def _is_stop_block(b) -> bool:
-    for w in b.words:
-        if w.letter == "M":
-            return True
-        if w.letter == "G" and w.text and f"G{float(w.value):g}" in STOP_GCODES:
-            return True
-    return False
-
-
-def cutting_path(program) -> CuttingPath:
-    """The cutting runs of ``program`` (see the module documentation for where runs end)."""
-    runs = []
-    cur = CuttingRun()
-    prev_end = None
-    path = CuttingPath(runs)
-    counts = {"lines": 0, "arcs": 0, "nurbs": 0}
-
-    def flush():
-        nonlocal cur, prev_end
-        if cur.elements:
-            runs.append(cur)
-        cur = CuttingRun()
-        prev_end = None
-
-    for b in program.blocks:
-        m = b.motion
-        if m is None:
-            if _is_stop_block(b):
-                flush()
-            continue
-        if m not in FEED_MOTIONS:
-            if m == "G0":
-                path.rapid_moves += 1
-                if b.element is not None:
-                    path.rapid_length_mm += _element_length(b.element)
-            flush()
-            continue
-        e = b.element
-        if e is None:
-            if m == "G6.2":  # a control point / knot block inside a curve: the last one has it
-                continue
-            flush()  # a feed move between unknown coordinates
-            continue
-        L = _element_length(e)
-        if L <= 1e-12:
-            continue
-        start = np.asarray(e.start, float)[:3]
-        if prev_end is not None and float(np.linalg.norm(start - prev_end)) > GAP_MM:
-            flush()
-        cur.elements.append(e)
-        cur.feeds.append(_feed_mm_min(program, b, e, L))
-        cur.lines.append(b.line_no)
-        counts["nurbs" if isinstance(e, NurbsCurve) or hasattr(e, "curve") else "arcs" if isinstance(e, Arc) else "lines"] += 1
-        prev_end = np.asarray(e.end, float)[:3]
-    flush()
-    path.counts = counts
-    return path
 
 
 # ----------------------------------------------------------------------------------------------
@@ -459,114 +333,6 @@ def analyze_program(program, machine: Machine, settings: Settings, quiet: bool =
     if rot is not None:   # programs whose feed moves turn rotary axes (pipeline.rotary_feed)
         metrics["rotary"] = rot.result()
     return Analysis(program.filename, path, profiles, np.asarray(offsets, float), metrics)
-
-
-# ----------------------------------------------------------------------------------------------
-# output
-# ----------------------------------------------------------------------------------------------
-def strict(obj):
-    """``obj`` with every non-finite float replaced by None (strict JSON)."""
-    if isinstance(obj, dict):
-        return {k: strict(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [strict(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
-
-
-def to_json(obj) -> str:
-    return json.dumps(strict(obj), indent=2, sort_keys=True, allow_nan=False)
-
-
-def _ratio(a, b):
-    """``b / a`` for numbers (None where undefined), per key for dicts."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        return {k: _ratio(a[k], b[k]) for k in a if k in b}
-    if isinstance(a, bool) or isinstance(b, bool):
-        return None
-    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
-        a, b = float(a), float(b)
-        if math.isfinite(a) and math.isfinite(b) and a != 0:
-            return b / a
-        if math.isinf(a) and math.isinf(b):
-            return None
-        return None
-    return None
-
-
-RATIO_KEYS = ("cycle_time_s", "cycle_time_exact_stop_s", "mean_feed_ratio", "mean_feed_mm_min",
-              "feed_cv", "feed_dips", "peak_feed_mm_min", "peak_accel", "rms_accel", "peak_jerk",
-              "rms_jerk", "min_radius_mm", "min_vertex_radius_mm", "curvature_limited_share",
-              "length_mm")
-
-
-def ratios(original: dict, fitted: dict) -> dict:
-    """fitted / original for the numeric figures (None where undefined: 0/0, inf, ...)."""
-    return {k: _ratio(original[k], fitted[k]) for k in RATIO_KEYS}
-
-
-def _fmt(x, spec=".4g"):
-    if x is None:
-        return "-"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if isinstance(x, (int, np.integer)) and not isinstance(x, bool):
-        return str(int(x))
-    x = float(x)
-    if math.isnan(x):
-        return "-"
-    if math.isinf(x):
-        return "inf"
-    return format(x, spec)
-
-
-TABLE_ROWS = (
-    ("cycle time", "cycle_time_s", "s", None),
-    ("cycle time (exact stop)", "cycle_time_exact_stop_s", "s", None),
-    ("mean feed / F", "mean_feed_ratio", "", None),
-    ("mean feed", "mean_feed_mm_min", "mm/min", None),
-    ("peak feed", "peak_feed_mm_min", "mm/min", None),
-    ("feed CV", "feed_cv", "", None),
-    ("feed dips (>10% below limit)", "feed_dips", "", None),
-    ("peak accel", "peak_accel", "mm/s^2", "axes"),
-    ("RMS accel", "rms_accel", "mm/s^2", "axes"),
-    ("peak jerk", "peak_jerk", "mm/s^3", "axes"),
-    ("RMS jerk", "rms_jerk", "mm/s^3", "axes"),
-    ("min radius of curvature", "min_radius_mm", "mm", None),
-    ("min 3-point radius (G01)", "min_vertex_radius_mm", "mm", None),
-    ("curvature-limited share", "curvature_limited_share", "", None),
-    ("within limits (accel, jerk bound)", "within_limits", "", None),
-    ("cutting length", "length_mm", "mm", None),
-    ("cutting runs (stops)", "cutting_runs", "", None),
-    ("rapid moves (not timed)", "rapid_moves", "", None),
-)
-
-
-def table_lines(columns: list[tuple[str, dict]], ratio: dict | None = None) -> list[str]:
-    """Human table: one column per (title, metrics), plus a ratio column."""
-    rows = []
-    for label, key, unit, kind in TABLE_ROWS:
-        if kind == "axes":
-            for a in AXES:
-                vals = [_fmt(m[key][a]) for _, m in columns]
-                r = [_fmt(ratio[key][a], ".3f")] if ratio is not None else []
-                rows.append([f"{label} {a}", unit] + vals + r)
-        else:
-            vals = [_fmt(m[key]) for _, m in columns]
-            r = ([_fmt(ratio.get(key), ".3f") if key in ratio else ""] if ratio is not None else [])
-            rows.append([label, unit] + vals + r)
-    head = ["", "unit"] + [t for t, _ in columns] + (["ratio"] if ratio is not None else [])
-    widths = [max(len(r[i]) for r in rows + [head]) for i in range(len(head))]
-    out = ["  ".join(h.ljust(w) if i < 2 else h.rjust(w) for i, (h, w) in enumerate(zip(head, widths)))]
-    for r in rows:
-        out.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))))
-    return out
-
-
 
 
 def analyze_text(text: str, filename: str, machine: Machine, settings: Settings,
