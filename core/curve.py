@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import BSpline
 
+from . import kernels
+
 try:  # the routine behind BSpline.__call__, without its per-call wrapping (same numbers)
     from scipy.interpolate import _dierckx
     _evaluate_spline = _dierckx.evaluate_spline
@@ -162,6 +164,11 @@ class NurbsCurve:
     def end(self) -> np.ndarray:
         return self(self.domain[1])
 
+    def plain_tck(self):
+        """``(knots, homogeneous coefficients (n, ndim + 1), degree)`` of a non-rational curve
+        for the compiled kernels (:mod:`.kernels`), else None."""
+        return None if self._rational else self._tck
+
     # -- evaluation ---------------------------------------------------------------------------
     def _clip(self, u):
         p = self.degree
@@ -282,6 +289,17 @@ class NurbsCurve:
                 best_u[closer], best_d[closer] = uj[closer], dj[closer]
             return best_u, best_d
         u = self._clip(np.broadcast_to(np.asarray(u0, dtype=float), pts.shape[:1]).copy())
+        if (kernels.ENABLED and not self._rational and pts.size
+                and 2 <= pts.shape[1] <= kernels.MAX_DIM):  # the same steps, compiled
+            t, cc, p = self._tck
+            u, dist2 = kernels.newton(t, cc, p, np.ascontiguousarray(pts, dtype=np.float64),
+                                      u, int(iterations))
+            return u, np.sqrt(dist2)
+        return self._project_numpy(pts, u, iterations)
+
+    def _project_numpy(self, pts, u, iterations):
+        """:meth:`project` from clipped start parameters ``u``, vectorised (without numba)."""
+        a, b = self.domain
         c, d1, d2 = self._derivatives012(u)
         r = c - pts
         dist2 = np.einsum("ij,ij->i", r, r)

@@ -11,6 +11,8 @@ most ``resolution``.
 from __future__ import annotations
 
 import numpy as np
+
+from . import kernels
 from scipy.spatial import cKDTree
 
 from .curve import curvature_of
@@ -368,6 +370,9 @@ def segment_band_bounds(curve, points, u_foot, *, sagitta_tol: float = 1e-4) -> 
     Their maximum is :func:`piece_band_bound`."""
     p = np.asarray(points, dtype=float)
     n = len(p)
+    tck = curve.plain_tck() if kernels.ENABLED else None
+    if tck is not None and 2 <= p.shape[1] <= kernels.MAX_DIM and n >= 2:
+        return _band_bounds_compiled(tck, p, u_foot, sagitta_tol)
     a, b = curve.domain
     uf = np.clip(np.maximum.accumulate(np.asarray(u_foot, dtype=float)), a, b)
     # interval k = [brk[k], brk[k+1]] belongs to segment seg_of[k]
@@ -410,6 +415,20 @@ def segment_band_bounds(curve, points, u_foot, *, sagitta_tol: float = 1e-4) -> 
     out = np.zeros(n - 1)
     np.maximum.at(out, seg, best + sag)
     return out
+
+
+def _band_bounds_compiled(tck, p, u_foot, sagitta_tol) -> np.ndarray:
+    """:func:`segment_band_bounds` by the compiled kernels (the same operations; numpy's
+    power ``s1 ** 1.5`` of the curvature between the stages)."""
+    t, c, k = tck
+    d = p.shape[1]
+    pc = np.ascontiguousarray(p, dtype=np.float64)
+    brk, speed, s1, cross2 = kernels.band_pilot(
+        t, c, k, d, np.ascontiguousarray(u_foot, dtype=np.float64))
+    with np.errstate(over="ignore", invalid="ignore"):
+        u, owner, pts, s1u, cru, s1m, crm = kernels.band_samples(
+            t, c, k, d, brk, speed, s1, cross2, s1 ** 1.5, float(sagitta_tol))
+        return kernels.band_finish(pc, owner, pts, s1u, cru, s1u ** 1.5, s1m, crm, s1m ** 1.5)
 
 
 def chord_foot_points(curve, pts, limit: float) -> tuple[np.ndarray, float]:

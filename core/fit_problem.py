@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import kernels
 from .curve import NurbsCurve, curvature_of
 from .smoothing import three_point_radius
 from .distance import Segments, curve_polyline_deviation, segment_band_bounds, segment_distances
@@ -137,6 +138,12 @@ class _RegionProblem:
     _chords: tuple | None = None           # chord ends, tiled for the three bow samples
     _between: tuple | None = None          # (_between_reference,) once computed
 
+    def _kernel_points(self) -> bool:
+        """Whether the compiled kernels take this region's points (float64, 2-7 columns)."""
+        p = self.points
+        return (p.dtype == np.float64 and p.flags.c_contiguous and p.ndim == 2
+                and 2 <= p.shape[1] <= kernels.MAX_DIM and self.u.dtype == np.float64)
+
     def contour_violations(self, written: NurbsCurve, u_foot) -> np.ndarray:
         """Segments ``i`` (between points ``i`` and ``i + 1``) where part of the written curve
         between the two foot parameters is farther than ``contour_tol`` from the region's
@@ -165,6 +172,10 @@ class _RegionProblem:
 
     def foot_points(self, written: NurbsCurve, u=None):
         """(per-point distance, foot parameters) of the points on the written curve."""
+        if kernels.ENABLED and written.plain_tck() is not None and self._kernel_points():
+            t, cc, p = written.plain_tck()
+            return kernels.foot_points(t, cc, p, self.points, self.u if u is None else u,
+                                       float(self.tol), 12)
         u_foot = np.clip(self.u if u is None else u, *written.domain)
         dist = np.linalg.norm(written(u_foot) - self.points, axis=1)
         # the distance at the parameter bounds the true distance: points within the tolerance
@@ -180,6 +191,20 @@ class _RegionProblem:
         m = len(self.points)
         bow_check = self.bow_check and m > 1
         kappa_check = np.isfinite(self.kappa_allow) and m > 1
+        if bow_check and self._allowance is None:
+            self._allowance = np.minimum(
+                self.tol + np.minimum(_sagitta_allowance(self.points), self.sagitta_cap),
+                self.contour_tol)
+        if kernels.ENABLED and written.plain_tck() is not None and self._kernel_points():
+            t, cc, p = written.plain_tck()
+            allowance = self._allowance if bow_check else np.zeros(max(0, m - 1))
+            bow, s1, cross2 = kernels.guards_raw(t, cc, p, self.points,
+                                                 np.ascontiguousarray(u_foot, dtype=np.float64),
+                                                 bool(bow_check), bool(kappa_check), allowance)
+            with np.errstate(over="ignore", invalid="ignore"):
+                s1_15 = s1 ** 1.5  # numpy's power, as curvature_of takes it
+            return kernels.guards_finish(bow, s1, cross2, s1_15, bool(kappa_check),
+                                         float(self.kappa_allow))
         if bow_check or kappa_check:
             # the bow at 1/4, 1/2, 3/4 of every parameter gap (positions only)
             # (chord_bow_excess), the curvature at its ends and middle (derivatives only)
@@ -193,10 +218,6 @@ class _RegionProblem:
                 uk = np.concatenate([at[0.0], at[0.5], at[1.0]])
                 d1, d2 = written(uk, 1), written(uk, 2)
         if bow_check:
-            if self._allowance is None:
-                self._allowance = np.minimum(
-                    self.tol + np.minimum(_sagitta_allowance(self.points), self.sagitta_cap),
-                    self.contour_tol)
             if self._chords is None:
                 self._chords = (np.tile(self.points[:-1], (3, 1)), np.tile(self.points[1:], (3, 1)))
             a, b = self._chords

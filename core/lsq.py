@@ -12,6 +12,7 @@ import scipy.sparse as sp
 from scipy.interpolate import BSpline
 from scipy.sparse.linalg import splu
 
+from . import kernels
 from .curve import NurbsCurve
 
 try:  # the routine behind BSpline.design_matrix: the (m, k + 1) nonzeros and their offsets
@@ -86,6 +87,13 @@ def check_schoenberg_whitney(u, t, k: int) -> None:
     u = np.asarray(u, dtype=float)
     t = np.asarray(t, dtype=float)
     n = len(t) - k - 1
+    if kernels.ENABLED and u.ndim == 1 and t.ndim == 1:  # the same assignment, compiled
+        jj = kernels.schoenberg_whitney(u, t, int(k))
+        if jj == n:
+            raise SchoenbergWhitneyError(n - 1, t[n - 1], t[-1])
+        if jj >= 0:
+            raise SchoenbergWhitneyError(jj, t[jj], t[jj + k + 1])
+        return
     if len(u) < n:
         raise SchoenbergWhitneyError(n - 1, t[n - 1], t[-1])
     # first data index usable for basis j: u > t[j] (u >= t[0] for j = 0)
@@ -230,6 +238,19 @@ def _lsq_dense(u, q, t, k, idx, start_tangent, end_tangent) -> NurbsCurve:
     ``B``, no BLAS call on a tiny matrix), one LU solve."""
     m, d = q.shape
     n = len(t) - k - 1
+    if kernels.ENABLED:  # the same sums in one compiled pass (kernels.lsq_kkt)
+        none = np.zeros(d)
+        K, rhs = kernels.lsq_kkt(
+            np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(q, dtype=np.float64),
+            np.ascontiguousarray(t, dtype=np.float64), int(k), np.asarray(idx, dtype=np.int64),
+            none if start_tangent is None else np.asarray(start_tangent, dtype=float).reshape(d),
+            start_tangent is not None,
+            none if end_tangent is None else np.asarray(end_tangent, dtype=float).reshape(d),
+            end_tangent is not None)
+        V = _exact_ends(_solve_refined(K, rhs, t)[:n], u, q, t, k)
+        if not np.all(np.isfinite(V)):
+            raise SchoenbergWhitneyError(-1, t[0], t[-1])
+        return NurbsCurve._plain(k, t, V)
     data, off, _ = _data_matrix(u, t, k, np.ones(m), False)
     cols = off[:, None] + np.arange(k + 1)
     pair = (cols[:, :, None] * n + cols[:, None, :]).ravel()

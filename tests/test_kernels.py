@@ -1,0 +1,163 @@
+"""The compiled kernels (core/kernels.py, numba) against the numpy code they replace: the
+same numbers bit for bit, so the fitter takes the same decisions with or without numba.
+Skipped where numba is not installed (it is in the test extra)."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+from nurbspost.core import kernels  # noqa: E402
+from nurbspost.core.curve import NurbsCurve  # noqa: E402
+from nurbspost.core.fit import fit_chain  # noqa: E402
+from nurbspost.core.fit_problem import Quantizer, _RegionProblem  # noqa: E402
+from nurbspost.core.lsq import clamped_knots, lsq_spline  # noqa: E402
+from scipy.interpolate import _dierckx  # noqa: E402
+
+
+@pytest.fixture
+def numpy_path(monkeypatch):
+    """A function running ``f()`` with the kernels switched off."""
+    assert kernels.ENABLED, "numba is importable but the kernels are off (NURBSPOST_JIT=0?)"
+
+    def run(f):
+        monkeypatch.setattr(kernels, "ENABLED", False)
+        try:
+            return f()
+        finally:
+            monkeypatch.setattr(kernels, "ENABLED", True)
+    return run
+
+
+def _random_curve(rng, d=None, degree=3):
+    d = int(rng.integers(2, 5)) if d is None else d
+    length = float(rng.uniform(1, 50))
+    interior = np.sort(rng.uniform(0, length, int(rng.integers(0, 20))))
+    if interior.size > 3 and rng.random() < 0.3:  # a repeated interior knot
+        interior[2] = interior[1]
+    t = np.r_[[0.0] * (degree + 1), interior, [length] * (degree + 1)]
+    n = t.size - degree - 1
+    cp = np.cumsum(rng.normal(size=(n, d)), axis=0) * rng.uniform(0.1, 10)
+    return NurbsCurve(degree, t, cp), length
+
+
+def test_evaluate_is_scipys_de_boor_bit_for_bit():
+    rng = np.random.default_rng(3)
+    for trial in range(60):
+        degree = (3, 3, 2, 5)[trial % 4]
+        c, length = _random_curve(rng, degree=degree)
+        t, cc, p = c.plain_tck()
+        x = np.r_[np.sort(rng.uniform(0, length, 150)), 0.0, length, c.knots]
+        for nu in range(4):
+            ref = _dierckx.evaluate_spline(t, cc, p, x, nu, False)[:, :c.ndim]
+            got = kernels.evaluate(t, cc, p, x, nu, c.ndim)
+            assert np.array_equal(ref, got), (trial, degree, nu)
+
+
+def test_newton_projection_matches_the_vectorised_code(numpy_path):
+    rng = np.random.default_rng(7)
+    for trial in range(80):
+        c, length = _random_curve(rng)
+        m = int(rng.integers(1, 150))
+        u0 = np.sort(rng.uniform(-0.1 * length, 1.1 * length, m))
+        noise = float(rng.choice([1e-4, 1e-2, 1.0]))
+        pts = c(np.clip(u0 + rng.normal(scale=0.02 * length, size=m), 0, length)) \
+            + rng.normal(scale=noise, size=(m, c.ndim))
+        uk, dk = c.project(pts, u0)
+        un, dn = numpy_path(lambda: c.project(pts, u0))
+        assert np.array_equal(uk, un) and np.array_equal(dk, dn), trial
+
+
+def _problem(rng, m=120, d=3):
+    s = np.cumsum(rng.uniform(0.02, 0.3, m))
+    pts = np.c_[s, 2 * np.sin(s / 3), 0.3 * np.cos(s)][:, :d]
+    pts = np.ascontiguousarray(np.round(pts, 3))
+    u = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
+    return _RegionProblem(pts, pts, u, 0.005, Quantizer(), np.zeros(0, dtype=np.int64),
+                          kappa_allow=0.5, contour_tol=0.015, sagitta_cap=0.005)
+
+
+def test_candidate_checks_match_the_numpy_code(numpy_path):
+    """foot points, bow and curvature guards and the least squares of a region, on good
+    and bad candidates (from one interior knot to one per six points): the same arrays either way."""
+    rng = np.random.default_rng(11)
+    for trial in range(30):
+        prob = _problem(rng, m=int(rng.integers(20, 200)), d=int(rng.integers(2, 4)))
+        assert prob._kernel_points()  # the compiled path is the one under test
+        a, b = prob.u[0], prob.u[-1]
+        nk = int(rng.integers(1, max(2, len(prob.u) // 6)))
+        knots = np.linspace(a, b, nk + 2)[1:-1] + rng.uniform(-0.2, 0.2, nk) * (b - a) / (nk + 1)
+        t = clamped_knots(np.unique(np.round(knots, 4)), a, b)
+        tangent = None if trial % 3 else np.r_[1.0, 0.0, 0.0][:prob.points.shape[1]]
+        interp = np.unique(rng.integers(0, len(prob.u), 3))
+        fits = [lsq_spline(prob.u, prob.targets, t, 3, interpolate=interp,
+                           start_tangent=tangent)]
+        fits.append(numpy_path(lambda: lsq_spline(prob.u, prob.targets, t, 3,
+                                                  interpolate=interp, start_tangent=tangent)))
+        assert np.array_equal(fits[0].control_points, fits[1].control_points), trial
+        written = prob.quantizer.curve(fits[0])
+        got = (prob.foot_points(written), )
+        ref = (numpy_path(lambda: prob.foot_points(written)), )
+        for (dk, uk), (dn, un) in zip(got, ref):
+            assert np.array_equal(dk, dn) and np.array_equal(uk, un), trial
+        uf = got[0][1]
+        assert np.array_equal(prob.guards(written, uf),
+                              numpy_path(lambda: prob.guards(written, uf))), trial
+
+
+def test_fit_chain_is_the_same_with_and_without_kernels(numpy_path):
+    """A whole chain (presets, refinement, knot removal, redistribution): the same pieces,
+    knots and control points."""
+    s = np.linspace(0, 30, 700)
+    pts = np.round(np.c_[s, np.zeros_like(s), 2 * np.sin(s / 4) + np.abs(np.sin(s / 1.5))], 3)
+    q = Quantizer()
+    got = fit_chain(pts, 0.005, quantizer=q, feed=1500.0, join_smooth=True)
+    ref = numpy_path(lambda: fit_chain(pts, 0.005, quantizer=q, feed=1500.0, join_smooth=True))
+    assert [(p.start, p.end) for p in got.pieces] == [(p.start, p.end) for p in ref.pieces]
+    assert len(got.curves) >= 2
+    for a, b in zip(got.curves, ref.curves):
+        assert np.array_equal(a.knots, b.knots)
+        assert np.array_equal(a.control_points, b.control_points)
+
+
+def test_band_bound_matches_the_numpy_code(numpy_path):
+    """segment_band_bounds (chords per interval from a pilot, sample curvature, the
+    three-segment bound): the same per-segment bounds, also for foot parameters out of order
+    or outside the domain."""
+    from nurbspost.core.distance import segment_band_bounds
+
+    rng = np.random.default_rng(5)
+    for trial in range(60):
+        c, length = _random_curve(rng)
+        m = int(rng.integers(2, 150))
+        uf = np.sort(rng.uniform(-0.05 * length, 1.05 * length, m))
+        if trial % 4 == 0:
+            uf = uf[rng.permutation(m)]
+        pts = c(np.clip(uf, 0, length)) + rng.normal(scale=float(rng.choice([1e-4, 1e-2, 0.3])),
+                                                     size=(m, c.ndim))
+        got = segment_band_bounds(c, pts, uf)
+        assert np.array_equal(got, numpy_path(lambda: segment_band_bounds(c, pts, uf))), trial
+        assert got.shape == (m - 1,) and np.all(got >= 0)
+
+
+def test_schoenberg_whitney_check_matches_the_numpy_code(numpy_path):
+    from nurbspost.core.lsq import SchoenbergWhitneyError, check_schoenberg_whitney
+
+    def verdict(u, t):
+        try:
+            check_schoenberg_whitney(u, t, 3)
+        except SchoenbergWhitneyError as exc:
+            return str(exc)
+        return None
+
+    rng = np.random.default_rng(2)
+    outcomes = set()
+    for trial in range(300):
+        u = np.sort(rng.uniform(0, 1, int(rng.integers(2, 30))))
+        u[0], u[-1] = 0.0, 1.0
+        interior = np.sort(rng.uniform(0, 1, int(rng.integers(0, 12))))
+        t = np.r_[[0.0] * 4, interior, [1.0] * 4]
+        got = verdict(u, t)
+        assert got == numpy_path(lambda: verdict(u, t)), trial
+        outcomes.add(got is None)
+    assert outcomes == {True, False}  # both verdicts occur
