@@ -107,6 +107,23 @@ class PathBuilder:
         if len(self._singles) >= FLUSH:   # the reader's arrays go into one array at a time
             self._flush()
 
+    def lines(self, start, ends) -> None:
+        """Straight moves from ``start`` through every row of ``ends`` ((m, >= 3), a run of
+        the reader read as an array): the same path as :meth:`line` for each move."""
+        prev = self._prev if self._prev is not None else self._prev_xyz
+        if start is not prev and (prev is None or not _same(start, prev)):
+            self._singles.append(start)
+            self._joined.append(False)
+        self._flush()
+        v = np.ascontiguousarray(ends[:, :3], dtype=float)
+        m = len(v)
+        self._chunks.append(dict(verts=v, joined=np.ones(m, dtype=bool), sag=np.zeros(m - 1),
+                                 owner=np.full(m - 1, -1, dtype=np.int64),
+                                 u0=np.zeros(m - 1), u1=np.ones(m - 1),
+                                 node=np.ones(m, dtype=bool)))
+        self._prev = ends[-1]
+        self._prev_xyz = v[-1]
+
     def element(self, el) -> None:
         from .curve import NurbsCurve
 

@@ -247,7 +247,7 @@ def stream_items(blocks: Iterable, min_points: int = MIN_POINTS,
                     item, rest = item.split(take)
                 lines.add_run(item)
                 if count < min_points:
-                    short += item.blocks()[:min_points - count]
+                    short += item.blocks(min_points - count)
                 count += len(item)
             if len(lines) >= window and count + 1 >= min_points:
                 yield ChainRun(lines, feed, before, first_run, False)

@@ -55,8 +55,9 @@ for _i, _c in enumerate("XYZFGN"):
 # letters, tabs and line ends become blanks: the numbers stay, in order
 _BLANK = bytes(32 if (chr(i).isalpha() or chr(i) in "\t\r\n") else i for i in range(256))
 
-MIN_RUN = 2
-"""Shorter candidate runs are left to the line path (a run costs more than a line there)."""
+MIN_RUN = 16
+"""Shorter stretches of plain lines are left to the line path (a run's numpy calls cost about
+as much as 10-20 lines there)."""
 
 
 class MoveRun:
@@ -127,11 +128,15 @@ class MoveRun:
                      "G1", _line(start[:3], end[:3]), True,
                      st.feed if self.f_word[j] else None)
 
-    def blocks(self) -> list:
-        """The Blocks of all lines (each block's start the previous block's end array)."""
+    def blocks(self, limit: int | None = None) -> list:
+        """The Blocks of all lines, or of the first ``limit`` (each block's start the previous
+        block's end array)."""
         ends = self.ends
-        m = len(ends)
-        rows = [self.start] + [ends[j] for j in range(m - 1)] + [self.last]
+        n = len(ends)
+        m = n if limit is None else min(n, limit)
+        rows = [self.start] + [ends[j] for j in range(m)]
+        if m == n:
+            rows[n] = self.last
         return [self.block(j, rows[j], rows[j + 1]) for j in range(m)]
 
 
@@ -161,9 +166,17 @@ def interpret_items(it, chunks):
             first = False
             continue
         first = False
+        if not _worth_runs(chunk):           # few plain lines (a printer file): lines only
+            lines = _split(chunk)
+            yield from it.lines(lines, idx)
+            idx += len(lines)
+            continue
         at = 0
+        count = chunk.count
         for m in finditer(chunk):
             a, b = m.span()
+            if count("\n", a, b) < MIN_RUN:
+                continue                 # a short candidate: read with the lines around it
             if a > at:
                 gap = _split(chunk[at:a])
                 yield from it.lines(gap, idx)
@@ -175,6 +188,23 @@ def interpret_items(it, chunks):
             yield from it.lines(gap, idx)
             idx += len(gap)
     it.finish()
+
+
+_PLAIN_BYTES = np.zeros(256, dtype=bool)
+for _c in "0123456789.+- \t\r\nXYZFGNxyzfgn":
+    _PLAIN_BYTES[ord(_c)] = True
+RUN_SHARE = 0.2
+"""A chunk is searched for runs if at least this share of its lines have only the bytes of
+plain lines (else the search costs more than the runs save)."""
+
+
+def _worth_runs(chunk: str) -> bool:
+    b = np.frombuffer(chunk.encode("utf-8", "surrogateescape"), dtype=np.uint8)
+    nl = b == 10
+    n = int(np.count_nonzero(nl)) + 1
+    line = np.cumsum(nl)
+    bad = np.count_nonzero(np.bincount(line[~_PLAIN_BYTES[b]], minlength=n))
+    return n - bad >= RUN_SHARE * n
 
 
 def _split(text: str) -> list:
@@ -223,25 +253,31 @@ def _run(it, text: str, idx: int):
     if neg.any():
         bad[line[neg]] = True
     has_g = count[:, _G] > 0
+
+    def by_lines(a, b):
+        lines = _split(text[starts_at[a]:ends_at[b - 1] + 1])
+        yield from it.lines(lines, idx + a)
+
+    # the stretches of good lines long enough to be worth a run; the rest line by line
+    cuts = np.flatnonzero(np.diff(np.concatenate([[True], bad, [True]]).astype(np.int8)))
     k = 0
-    while k < m_all:
-        st = it.state
-        # the line path's own fittable rule (G94, G40, ...) for a plain G1 line in this state
-        ok = (not it.ended and it.curve is None and not it.transform and it.known
-              and _interp.is_fittable("G1", True, False, False, st, False, None, None))
-        if ok and st.motion != "G1" and not has_g[k]:
-            ok = False
-        if not ok or bad[k]:
-            # one line by the line path
-            t = text[starts_at[k]:ends_at[k] + 1]
-            yield from it.lines([t], idx + k)
-            k += 1
-            continue
-        # the longest stretch from k without a bad line
-        nb = np.flatnonzero(bad[k:])
-        stop = k + int(nb[0]) if len(nb) else m_all
-        yield from _emit(it, text, idx, k, stop, starts_at, ends_at, line, code, vals, has_g)
-        k = stop
+    for s, e in zip(cuts[0::2].tolist(), cuts[1::2].tolist()):   # good stretches [s, e)
+        while e - s >= MIN_RUN:
+            if s > k:
+                yield from by_lines(k, s)
+                k = s
+            st = it.state
+            # the line path's own fittable rule (G94, G40, ...) for a plain G1 line here
+            if (not it.ended and it.curve is None and not it.transform and it.known
+                    and (st.motion == "G1" or has_g[s])
+                    and _interp.is_fittable("G1", True, False, False, st, False, None, None)):
+                yield from _emit(it, text, idx, s, e, starts_at, ends_at, line, code, vals,
+                                 has_g)
+                k = e
+                break
+            s += 1             # this line by the line path; maybe the rest is a run
+    if k < m_all:
+        yield from by_lines(k, m_all)
     return idx + m_all
 
 

@@ -18,6 +18,7 @@ from ..core.distance import Segments, path_polylines, points_to_polylines, polyl
 from ..core.path import Line
 from ..core.sampled import SAG_MM, PathBuilder, SampledPath
 from ..core.sweep import sweep_check
+from .runs import MoveRun
 
 FEED_MOTIONS = ("G1", "G2", "G3", "G6.2", "G5", "G5.2", "BSPLINE")
 CURVE_MOTIONS = ("G6.2", "G5", "G5.2", "BSPLINE")
@@ -203,7 +204,9 @@ class ProgramSummary:
 
 
 def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM) -> ProgramSummary:
-    """A :class:`ProgramSummary` of the blocks of a program (any iterable, read once)."""
+    """A :class:`ProgramSummary` of the blocks of a program (any iterable, read once; also
+    the Blocks and :class:`~nurbspost.gcode.runs.MoveRun` objects of
+    :func:`~nurbspost.gcode.reader.read_items`: the same summary)."""
     pb = PathBuilder(sag)
     line, element = pb.line, pb.element
     plain, texts = [], ([] if keep_texts else None)
@@ -212,6 +215,12 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM) -> ProgramS
     n = 0
     feed, curves = _FEED, _CURVES
     for b in blocks:
+        if type(b) is MoveRun:          # plain G1 lines read as an array (gcode.runs)
+            n += len(b)
+            pb.lines(b.start, b.ends)
+            if texts is not None:
+                texts.extend(b.texts)
+            continue
         n += 1
         m = b.motion
         if texts is not None:

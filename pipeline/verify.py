@@ -1,6 +1,7 @@
 """Verify orchestration: read two programs and check the fitted one against the original.
 
-Both programs are read as streams (:func:`~nurbspost.gcode.reader.read_blocks`) into compact
+Both programs are read as streams (:func:`~nurbspost.gcode.reader.read_items`: runs of plain G1
+lines as arrays) into compact
 summaries (:func:`~nurbspost.gcode.verify.summarize`: the sampled feed path and the lines
 ``missing_lines`` needs; no block is kept) and swept in order
 (:func:`~nurbspost.gcode.verify.verify_summaries`). An original that moves rotary axes is read
@@ -9,21 +10,20 @@ again as a whole program for :func:`~nurbspost.gcode.rotary.tool_path_check`.
 
 from __future__ import annotations
 
-from ..gcode.interpreter import split_lines
-from ..gcode.reader import file_lines, read_blocks, read_program
+from ..gcode.reader import file_chunks, read_items, read_program
 from ..gcode.verify import Verification, summarize, verify_programs, verify_summaries
 from .io import read_text
 
 
 def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contour_tol,
                   angle_tol, whole):
-    so = summarize(read_blocks(orig_lines, original_name))
+    so = summarize(read_items(orig_lines, original_name))
     if so.rotary:
         o_text, f_text = whole()
         return verify_programs(read_program(o_text, original_name),
                                read_program(f_text, fitted_name), tol, contour_tol,
                                angle_tol=angle_tol)
-    sf = summarize(read_blocks(fit_lines, fitted_name), keep_texts=True)
+    sf = summarize(read_items(fit_lines, fitted_name), keep_texts=True)
     return verify_summaries(so, sf, tol, contour_tol, angle_tol=angle_tol)
 
 
@@ -31,7 +31,7 @@ def verify_texts(original: str, fitted: str, tol: float, original_name: str = "<
                  fitted_name: str = "<fitted>", contour_tol: float | None = None,
                  angle_tol: float = 0.01) -> Verification:
     """:func:`~nurbspost.gcode.verify.verify_programs` of two programs given as text."""
-    return _verify_lines(split_lines(original), split_lines(fitted), tol, original_name,
+    return _verify_lines([original], [fitted], tol, original_name,
                          fitted_name, contour_tol, angle_tol, lambda: (original, fitted))
 
 
@@ -45,7 +45,7 @@ def verify_files(original: str, fitted: str, tol: float,
     if original == "-" or fitted == "-":
         return verify_texts(read_text(original), read_text(fitted), tol, original, fitted,
                             contour_tol, angle_tol)
-    return _verify_lines(file_lines(original), file_lines(fitted), tol, original, fitted,
+    return _verify_lines(file_chunks(original), file_chunks(fitted), tol, original, fitted,
                          contour_tol, angle_tol, lambda: (read_text(original), read_text(fitted)))
 
 

@@ -12,6 +12,7 @@ from nurbspost.core.errors import InputError
 from nurbspost.gcode.interpreter import split_lines
 from nurbspost.gcode.reader import (file_chunks, read_blocks, read_items, read_program,
                                     stream_items)
+from nurbspost.gcode import runs
 from nurbspost.gcode.runs import MoveRun, expand
 
 CORPUS = Path(__file__).resolve().parents[1] / ".." / "shared" / "corpus"
@@ -57,14 +58,18 @@ def _both(text, chunk_sizes=(None, 7, 64)):
 
     ref = run(read_blocks(split_lines(text), "t.nc"))
     outs = []
-    for size in chunk_sizes:
+    for size, min_run in [(c, r) for c in chunk_sizes for r in (1, 3, runs.MIN_RUN)]:
         if size is None:
             chunks = [text]
         else:       # cut after line ends, about every `size` lines
             lines = split_lines(text)
             chunks = ["".join(lines[i:i + size]) for i in range(0, len(lines), size)]
         items = []
-        got = run(expand(_record(read_items(chunks, "t.nc"), items)))
+        saved, runs.MIN_RUN = runs.MIN_RUN, min_run   # short runs too: the generated ones are
+        try:
+            got = run(expand(_record(read_items(chunks, "t.nc"), items)))
+        finally:
+            runs.MIN_RUN = saved
         outs.append((got, items))
     return ref, outs
 
@@ -175,26 +180,28 @@ def test_errors_inside_runs_are_reported_at_their_line():
     assert err == "t.nc:31: repeated X word" and len(ref) == 30
 
 
-def test_modal_features_in_runs():
+def test_modal_features_in_runs(monkeypatch):
+    monkeypatch.setattr(runs, "MIN_RUN", 3)
     # G91, G20 and feed changes inside runs: positions as the line path computes them
     text = ("G20 G91 G1 X0 Y0 F10\n" + "X.1 Y-.05 Z.001\n" * 20
             + "F20\n" + "X.1\n" * 5 + "X.1 F30\nX.1\nX.1 F30\nG90\n"
             + "X1 Y1\nX2\nY3 Z4\n")
     ref, err, n_runs = _assert_same(text)
     assert err is None and n_runs >= 3
-    runs = [i for i in read_items([text], "t.nc") if type(i) is MoveRun]
+    got = [i for i in read_items([text], "t.nc") if type(i) is MoveRun]
     # one feed per run; the F30 line in a 30-feed run does not cut it
-    assert [(r.line_no, len(r), r.feed) for r in runs] == [
+    assert [(r.line_no, len(r), r.feed) for r in got] == [
         (2, 20, 254.0), (23, 5, 508.0), (28, 3, 762.0), (32, 3, 762.0)]
     # the running sum of G91 is sequential, as the line path adds: 20 x 0.1 inch
     x = 0.0
     for _ in range(20):
         x = x + 0.1 * 25.4
-    assert runs[0].ends[-1, 0] == x and abs(x - 50.8) < 1e-9
-    assert runs[3].ends.tolist()[-1][:3] == [2 * 25.4, 3 * 25.4, 4 * 25.4]
+    assert got[0].ends[-1, 0] == x and abs(x - 50.8) < 1e-9
+    assert got[3].ends.tolist()[-1][:3] == [2 * 25.4, 3 * 25.4, 4 * 25.4]
 
 
-def test_runs_give_the_same_chains_and_bytes():
+def test_runs_give_the_same_chains_and_bytes(monkeypatch):
+    monkeypatch.setattr(runs, "MIN_RUN", 2)
     rng = random.Random(3)
     text = _program(rng, 600)
     prog = read_program(text, "t.nc")
@@ -268,3 +275,25 @@ def test_corpus_blocks_and_chains_are_the_line_paths():
                 assert np.array_equal(a.points(), b.points())
                 assert [x.text for x in a.blocks] == [x.text for x in b.blocks]
     assert in_runs > 16000          # flower_mold is nearly all runs
+
+
+def test_verify_summary_of_runs_is_the_line_paths(monkeypatch):
+    from nurbspost.gcode.verify import summarize
+
+    monkeypatch.setattr(runs, "MIN_RUN", 2)
+    rng = random.Random(17)
+    n_runs = 0
+    for _ in range(4):
+        text = _program(rng, 400)
+        try:
+            a = summarize(read_blocks(split_lines(text), "t.nc"), keep_texts=True)
+        except InputError:
+            continue
+        items = list(read_items([text], "t.nc"))
+        n_runs += sum(1 for i in items if type(i) is MoveRun)
+        b = summarize(iter(items), keep_texts=True)
+        for f in ("verts", "valid", "sag", "owner", "u0", "u1", "node"):
+            assert np.array_equal(getattr(a.path, f), getattr(b.path, f)), f
+        assert (a.plain, a.texts, a.n_curves, a.rotary, a.blocks) == \
+               (b.plain, b.texts, b.n_curves, b.rotary, b.blocks)
+    assert n_runs > 10
