@@ -40,6 +40,21 @@ def _frozen(a, dtype=float):
     return a
 
 
+def _span_steps(t: np.ndarray, need: np.ndarray) -> np.ndarray:
+    """``np.concatenate([np.linspace(t[i], t[i + 1], need[i] + 1)[:-1] for i ...])`` without
+    the loop: the same floats (``j * step + t[i]``, ``step = (t[i + 1] - t[i]) / need[i]``, as
+    linspace computes them)."""
+    lo = t[:-1]
+    step = (t[1:] - lo) / need
+    if np.any(step == 0):                  # linspace's special case for denormal steps
+        return np.concatenate([np.linspace(t[i], t[i + 1], need[i] + 1)[:-1]
+                               for i in range(len(need))])
+    span = np.repeat(np.arange(len(need)), need)
+    first = np.cumsum(need) - need
+    j = (np.arange(len(span)) - first[span]).astype(float)
+    return j * step[span] + lo[span]
+
+
 @dataclass(frozen=True, eq=False)
 class NurbsCurve:
     """A NURBS curve ``C(u) = sum w_i N_i(u) P_i / sum w_i N_i(u)``.
@@ -250,8 +265,7 @@ class NurbsCurve:
         # steps per span so that (seg / k)^2 * kappa / 8 <= tol
         need = np.ceil(seg * np.sqrt(np.maximum(kap, 1e-300) / (8.0 * chord_tol))).astype(np.int64)
         need = np.clip(need, 1, max(1, max_points // max(1, len(seg))))
-        us = [np.linspace(t[i], t[i + 1], need[i] + 1)[:-1] for i in range(len(seg))]
-        u = np.concatenate(us + [np.array([b])])
+        u = np.concatenate([_span_steps(t, need), np.array([b])])
         return u, self(u)
 
     def length(self, n: int | None = None) -> float:

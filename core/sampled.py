@@ -61,7 +61,9 @@ def _chord_sag(el, u, pts) -> np.ndarray:
         return r * (1.0 - np.cos(np.arcsin(half))) + 1e-12
     if isinstance(el, NurbsCurve):
         mid = 0.5 * (u[:-1] + u[1:])
-        kap = np.maximum.reduce([el.curvature(u[:-1]), el.curvature(mid), el.curvature(u[1:])])
+        k = el.curvature(np.concatenate([u, mid]))       # one evaluation: ends and middles
+        n = len(u)
+        kap = np.maximum.reduce([k[:n - 1], k[n:], k[1:n]])
         return chord ** 2 * kap / 8.0 + 1e-12
     curve = getattr(el, "curve", None)      # LinuxCNC's executed path: lines and arcs
     if hasattr(el, "_sweeps"):

@@ -297,3 +297,15 @@ def test_verify_summary_of_runs_is_the_line_paths(monkeypatch):
         assert (a.plain, a.texts, a.n_curves, a.rotary, a.blocks) == \
                (b.plain, b.texts, b.n_curves, b.rotary, b.blocks)
     assert n_runs > 10
+
+
+def test_span_steps_are_linspaces():
+    from nurbspost.core.curve import _span_steps
+
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        t = np.unique(np.cumsum(rng.random(rng.integers(2, 30)) * 10 ** rng.uniform(-4, 2)))
+        need = rng.integers(1, 400, len(t) - 1)
+        ref = np.concatenate([np.linspace(t[i], t[i + 1], need[i] + 1)[:-1]
+                              for i in range(len(need))])
+        assert np.array_equal(ref, _span_steps(t, need))      # the same floats, not close
