@@ -179,10 +179,10 @@ class NurbsCurve:
     def end(self) -> np.ndarray:
         return self(self.domain[1])
 
-    def plain_tck(self):
-        """``(knots, homogeneous coefficients (n, ndim + 1), degree)`` of a non-rational curve
-        for the compiled kernels (:mod:`.kernels`), else None."""
-        return None if self._rational else self._tck
+    def kernel_tck(self):
+        """``(knots, homogeneous coefficients (n, ndim + 1), degree)`` of a plain cubic for the
+        compiled kernels (:mod:`.kernels`: cubic, non-rational), else None."""
+        return None if self._rational or self.degree != 3 else self._tck
 
     # -- evaluation ---------------------------------------------------------------------------
     def _clip(self, u):
@@ -303,7 +303,7 @@ class NurbsCurve:
                 best_u[closer], best_d[closer] = uj[closer], dj[closer]
             return best_u, best_d
         u = self._clip(np.broadcast_to(np.asarray(u0, dtype=float), pts.shape[:1]).copy())
-        if (kernels.ENABLED and not self._rational and pts.size
+        if (kernels.ENABLED and self.kernel_tck() is not None and pts.size
                 and 2 <= pts.shape[1] <= kernels.MAX_DIM):  # the same steps, compiled
             t, cc, p = self._tck
             u, dist2 = kernels.newton(t, cc, p, np.ascontiguousarray(pts, dtype=np.float64),

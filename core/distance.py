@@ -370,7 +370,7 @@ def segment_band_bounds(curve, points, u_foot, *, sagitta_tol: float = 1e-4) -> 
     Their maximum is :func:`piece_band_bound`."""
     p = np.asarray(points, dtype=float)
     n = len(p)
-    tck = curve.plain_tck() if kernels.ENABLED else None
+    tck = curve.kernel_tck() if kernels.ENABLED else None
     if tck is not None and 2 <= p.shape[1] <= kernels.MAX_DIM and n >= 2:
         return _band_bounds_compiled(tck, p, u_foot, sagitta_tol)
     a, b = curve.domain
@@ -426,7 +426,7 @@ def _band_bounds_compiled(tck, p, u_foot, sagitta_tol) -> np.ndarray:
     brk, speed, s1, cross2 = kernels.band_pilot(
         t, c, k, d, np.ascontiguousarray(u_foot, dtype=np.float64))
     with np.errstate(over="ignore", invalid="ignore"):
-        u, owner, pts, s1u, cru, s1m, crm = kernels.band_samples(
+        owner, pts, s1u, cru, s1m, crm = kernels.band_samples(
             t, c, k, d, brk, speed, s1, cross2, s1 ** 1.5, float(sagitta_tol))
         return kernels.band_finish(pc, owner, pts, s1u, cru, s1u ** 1.5, s1m, crm, s1m ** 1.5)
 

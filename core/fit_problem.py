@@ -172,8 +172,8 @@ class _RegionProblem:
 
     def foot_points(self, written: NurbsCurve, u=None):
         """(per-point distance, foot parameters) of the points on the written curve."""
-        if kernels.ENABLED and written.plain_tck() is not None and self._kernel_points():
-            t, cc, p = written.plain_tck()
+        if kernels.ENABLED and written.kernel_tck() is not None and self._kernel_points():
+            t, cc, p = written.kernel_tck()
             return kernels.foot_points(t, cc, p, self.points, self.u if u is None else u,
                                        float(self.tol), 12)
         u_foot = np.clip(self.u if u is None else u, *written.domain)
@@ -195,8 +195,8 @@ class _RegionProblem:
             self._allowance = np.minimum(
                 self.tol + np.minimum(_sagitta_allowance(self.points), self.sagitta_cap),
                 self.contour_tol)
-        if kernels.ENABLED and written.plain_tck() is not None and self._kernel_points():
-            t, cc, p = written.plain_tck()
+        if kernels.ENABLED and written.kernel_tck() is not None and self._kernel_points():
+            t, cc, p = written.kernel_tck()
             allowance = self._allowance if bow_check else np.zeros(max(0, m - 1))
             bow, s1, cross2 = kernels.guards_raw(t, cc, p, self.points,
                                                  np.ascontiguousarray(u_foot, dtype=np.float64),

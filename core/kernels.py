@@ -6,7 +6,9 @@ here do one judgement step in one call: spline evaluation (scipy's de Boor recur
 same operations in the same order as ``scipy.interpolate._dierckx.evaluate_spline``), the
 damped Newton foot points of :meth:`~nurbspost.core.curve.NurbsCurve.project`, ...
 
-Every kernel performs the same floating-point operations in the same order as the numpy
+The kernels take cubic splines (the fitter's degree; callers keep numpy for other degrees)
+and points of 2 to :data:`MAX_DIM` coordinates. Every kernel performs the same
+floating-point operations in the same order as the numpy
 code beside it (no fast-math, no reassociation: sums run left to right as numpy's do for
 the short rows involved), so the fitter takes the same decisions and writes the same bytes
 with or without numba; ``tests/test_kernels.py`` compares both paths bit for bit.
@@ -34,6 +36,14 @@ if os.environ.get("NURBSPOST_JIT", "1") != "0":
 
 def _jit(f):
     return _nb.njit(cache=True, nogil=True, error_model="numpy")(f) if ENABLED else f
+
+
+def _inline(f):
+    """A small helper that calls others, inlined into its callers by numba: a call that
+    LLVM does not inline passes (and reference-counts) every array argument, which costs
+    more than the arithmetic of one point."""
+    return _nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")(f) \
+        if ENABLED else f
 
 
 @_jit
@@ -151,11 +161,8 @@ def _cubic0(t, ell, x):
 
 @_jit
 def _basis0(t, k, x, ell, h):
-    """The ``k + 1`` B-splines at ``x`` into ``h`` (``_deBoor_D`` with m = 0)."""
-    if k == 3:
-        h[0], h[1], h[2], h[3] = _cubic0(t, ell, x)
-    else:
-        _de_boor(t, x, k, ell, 0, h)
+    """The 4 cubic B-splines at ``x`` into ``h`` (``_deBoor_D`` with k = 3, m = 0)."""
+    h[0], h[1], h[2], h[3] = _cubic0(t, ell, x)
 
 
 @_jit
@@ -205,23 +212,6 @@ def evaluate(t, c, k, x, nu, d):
     return out
 
 
-@_jit
-def _eval012(t, c, k, x, d, h, c0, c1, c2, hint):
-    """Position, first and second derivative at ``x`` into ``c0, c1, c2`` (row 0); returns
-    the interval (the next search starts from ``hint``; the interval does not depend on it)."""
-    ell = _find_interval(t, k, x, hint)
-    if k == 3 and ell >= 0:
-        b = _cubic_levels(t, ell, x)
-        _combine4(c, ell - 3, d, b[0], b[1], b[2], b[3], c0, 0)
-        _combine4(c, ell - 3, d, b[4], b[5], b[6], b[7], c1, 0)
-        _combine4(c, ell - 3, d, b[8], b[9], b[10], b[11], c2, 0)
-        return ell
-    _eval_point(t, c, k, x, 0, d, ell, h, c0, 0)
-    _eval_point(t, c, k, x, 1, d, ell, h, c1, 0)
-    _eval_point(t, c, k, x, 2, d, ell, h, c2, 0)
-    return ell if ell >= 0 else hint
-
-
 MAX_DIM = 7
 """The kernels take points of 2 to this many coordinates: numpy's ``einsum("ij,ij->i")``
 sums rows that short in two lanes (even and odd columns, each left to right, then the two),
@@ -229,92 +219,116 @@ and the kernels' dot products do the same."""
 
 
 @_jit
-def _dot(a, b, d):
-    """``einsum("ij,ij->i", a, b)`` of row 0, in einsum's order (:data:`MAX_DIM`)."""
+def _dot(buf, i, k, d):
+    """``einsum("ij,ij->i")`` of rows ``i`` and ``k`` of ``buf``, in einsum's order (two
+    lanes: even and odd columns, each left to right, then their sum; :data:`MAX_DIM`)."""
     s0 = 0.0
     s1 = 0.0
     for j in range(0, d, 2):
-        s0 = s0 + a[0, j] * b[0, j]
+        s0 = s0 + buf[i, j] * buf[k, j]
     for j in range(1, d, 2):
-        s1 = s1 + a[0, j] * b[0, j]
+        s1 = s1 + buf[i, j] * buf[k, j]
     return s0 + s1
 
 
-@_jit
-def _dot_r(a, p, d):
-    """``r . r`` for ``r = a[0] - p`` (einsum's order)."""
-    s0 = 0.0
-    s1 = 0.0
-    for j in range(0, d, 2):
-        r = a[0, j] - p[j]
-        s0 = s0 + r * r
-    for j in range(1, d, 2):
-        r = a[0, j] - p[j]
-        s1 = s1 + r * r
-    return s0 + s1
+@_inline
+def _pos(t, c, x, ell, d, out, row):
+    """``out[row, :d]``: the cubic at ``x`` in interval ``ell`` (>= 0)."""
+    w0, w1, w2, w3 = _cubic0(t, ell, x)
+    _combine4(c, ell - 3, d, w0, w1, w2, w3, out, row)
 
 
 @_jit
-def newton(t, c, k, pts, u0, iterations):
-    """:meth:`NurbsCurve.project` from start parameters ``u0`` (already clipped to the
-    domain), point by point: ``(u, dist2)``. Per point the same steps as the vectorised
-    code: Newton step on ``C'.(C - P)`` (Gauss-Newton where not convex), taken when it does
-    not increase the distance, else the half, else the quarter step; a point stops when its
-    step is at most ``1e-12 * max(1, b - a)``, when the step it takes leaves it where it was,
-    when no damped step helps, or after ``iterations`` steps."""
-    m, d = pts.shape
-    a = t[k]
-    b = t[t.size - k - 1]
-    eps = 1e-12 * max(1.0, b - a)
-    u = u0.copy()
-    dist2 = np.empty(m)
-    h = np.empty(2 * k + 2)
-    c0 = np.empty((1, d))
-    c1 = np.empty((1, d))
-    c2 = np.empty((1, d))
-    n0 = np.empty((1, d))
-    n1 = np.empty((1, d))
-    n2 = np.empty((1, d))
-    r = np.empty((1, d))
-    hint = k
-    for i in range(m):
-        u[i], dist2[i], hint = _newton_point(t, c, k, pts[i], u[i], iterations, a, b, eps, d,
-                                             h, c0, c1, c2, n0, n1, n2, r, hint)
-    return u, dist2
-
-
-@_jit
-def _newton_point(t, c, k, p, ui, iterations, a, b, eps, d, h, c0, c1, c2, n0, n1, n2, r,
-                  hint):
-    """One point of :func:`newton` from ``ui`` (in the domain): ``(u, dist2, hint)``."""
-    hint = _eval012(t, c, k, ui, d, h, c0, c1, c2, hint)
+def _segdist(pc, row, pts, i, d):
+    """:func:`~nurbspost.core.distance.segment_distances` of ``pc[row]`` to the segment
+    ``pts[i] -> pts[i + 1]`` (the same operations: einsum dot products, clip, norm)."""
+    ll0 = 0.0
+    ll1 = 0.0
+    pa0 = 0.0
+    pa1 = 0.0
     for j in range(d):
-        r[0, j] = c0[0, j] - p[j]
-    di = _dot(r, r, d)
+        ab = pts[i + 1, j] - pts[i, j]
+        if j % 2 == 0:
+            ll0 = ll0 + ab * ab
+            pa0 = pa0 + (pc[row, j] - pts[i, j]) * ab
+        else:
+            ll1 = ll1 + ab * ab
+            pa1 = pa1 + (pc[row, j] - pts[i, j]) * ab
+    ll = ll0 + ll1
+    s = (pa0 + pa1) / (ll if ll > 0 else 1.0)
+    if s == s:
+        s = min(max(s, 0.0), 1.0)
+    acc = 0.0
+    for j in range(d):
+        e = pc[row, j] - (pts[i, j] + s * (pts[i + 1, j] - pts[i, j]))
+        acc = e * e if j == 0 else acc + e * e
+    return np.sqrt(acc)
+
+
+@_jit
+def _norm_diff(buf, row, pts, i, d):
+    """``np.linalg.norm(buf[row] - pts[i])`` (left to right)."""
+    acc = 0.0
+    for j in range(d):
+        e = buf[row, j] - pts[i, j]
+        acc = e * e if j == 0 else acc + e * e
+    return np.sqrt(acc)
+
+
+# rows of the scratch buffer of the Newton iteration
+_C0, _C1, _C2, _N0, _N1, _N2, _R, _RN = 0, 1, 2, 3, 4, 5, 6, 7
+
+
+@_jit
+def _newton_point(t, c, pts, i, ui, iterations, a, b, eps, d, buf, hint):
+    """:meth:`NurbsCurve.project` of point ``pts[i]`` from ``ui`` (in the domain), as the
+    vectorised code steps it: Newton on ``C'.(C - P)`` (Gauss-Newton where not convex),
+    taken when it does not increase the distance, else the half, else the quarter step; the
+    point stops when its step is at most ``eps``, when the step taken leaves it where it
+    was, when no damped step helps, or after ``iterations`` steps.
+    Returns ``(u, dist2, hint)``."""
+    ell = _find_interval(t, 3, ui, hint)
+    if ell < 0:
+        return ui, np.nan, hint
+    hint = ell
+    bb = _cubic_levels(t, ell, ui)
+    _combine4(c, ell - 3, d, bb[0], bb[1], bb[2], bb[3], buf, _C0)
+    _combine4(c, ell - 3, d, bb[4], bb[5], bb[6], bb[7], buf, _C1)
+    _combine4(c, ell - 3, d, bb[8], bb[9], bb[10], bb[11], buf, _C2)
+    for j in range(d):
+        buf[_R, j] = buf[_C0, j] - pts[i, j]
+    di = _dot(buf, _R, _R, d)
     for _ in range(iterations):
-        f = _dot(c1, r, d)
-        speed2 = _dot(c1, c1, d)
-        fp = _dot(c2, r, d) + speed2
+        f = _dot(buf, _C1, _R, d)
+        speed2 = _dot(buf, _C1, _C1, d)
+        fp = _dot(buf, _C2, _R, d) + speed2
         if not fp > 1e-300:
             fp = speed2 + 1e-300
         step = f / fp
         if not abs(step) > eps:
             break
         done = True
-        for frac in (1.0, 0.5, 0.25):
-            un = ui - step if frac == 1.0 else ui - frac * step
+        for q in range(3):
+            un = ui - step if q == 0 else ui - (0.5, 0.25)[q - 1] * step
             un = min(max(un, a), b) if un == un else un
-            hint = _eval012(t, c, k, un, d, h, n0, n1, n2, hint)
-            dn = _dot_r(n0, p, d)
+            ell = _find_interval(t, 3, un, hint)
+            if ell < 0:  # nan: no step helps
+                continue
+            hint = ell
+            bb = _cubic_levels(t, ell, un)
+            _combine4(c, ell - 3, d, bb[0], bb[1], bb[2], bb[3], buf, _N0)
+            for j in range(d):
+                buf[_RN, j] = buf[_N0, j] - pts[i, j]
+            dn = _dot(buf, _RN, _RN, d)
             if dn <= di:
+                _combine4(c, ell - 3, d, bb[4], bb[5], bb[6], bb[7], buf, _C1)
+                _combine4(c, ell - 3, d, bb[8], bb[9], bb[10], bb[11], buf, _C2)
+                for j in range(d):
+                    buf[_C0, j] = buf[_N0, j]
+                    buf[_R, j] = buf[_RN, j]
                 done = un == ui
                 ui = un
                 di = dn
-                for j in range(d):
-                    c0[0, j] = n0[0, j]
-                    c1[0, j] = n1[0, j]
-                    c2[0, j] = n2[0, j]
-                    r[0, j] = n0[0, j] - p[j]
                 break
         if done:
             break
@@ -322,41 +336,49 @@ def _newton_point(t, c, k, p, ui, iterations, a, b, eps, d, h, c0, c1, c2, n0, n
 
 
 @_jit
+def newton(t, c, k, pts, u0, iterations):
+    """:meth:`NurbsCurve.project` from start parameters ``u0`` (clipped to the domain) of
+    a cubic, point by point (:func:`_newton_point`): ``(u, dist2)``."""
+    m, d = pts.shape
+    a = t[3]
+    b = t[t.size - 4]
+    eps = 1e-12 * max(1.0, b - a)
+    u = u0.copy()
+    dist2 = np.empty(m)
+    buf = np.empty((8, d))
+    hint = 3
+    for i in range(m):
+        u[i], dist2[i], hint = _newton_point(t, c, pts, i, u[i], iterations, a, b, eps, d,
+                                             buf, hint)
+    return u, dist2
+
+
+@_jit
 def foot_points(t, c, k, pts, u, tol, iterations):
-    """:meth:`_RegionProblem.foot_points` on a plain spline: the distance of each point to
+    """:meth:`_RegionProblem.foot_points` on a plain cubic: the distance of each point to
     the curve at its parameter ``u`` (clipped to the domain), and for the points farther
     than ``tol`` Newton's foot point and its distance; not finite -> inf.
     Returns ``(dist, u_foot)``."""
     m, d = pts.shape
-    a = t[k]
-    b = t[t.size - k - 1]
+    a = t[3]
+    b = t[t.size - 4]
     eps = 1e-12 * max(1.0, b - a)
     uf = np.empty(m)
     dist = np.empty(m)
-    h = np.empty(2 * k + 2)
-    c0 = np.empty((1, d))
-    c1 = np.empty((1, d))
-    c2 = np.empty((1, d))
-    n0 = np.empty((1, d))
-    n1 = np.empty((1, d))
-    n2 = np.empty((1, d))
-    r = np.empty((1, d))
-    hint = k
+    buf = np.empty((8, d))
+    hint = 3
     for i in range(m):
         x = u[i]
         x = min(max(x, a), b) if x == x else x
-        ell = _find_interval(t, k, x, hint)
+        ell = _find_interval(t, 3, x, hint)
         if ell >= 0:
             hint = ell
-        _eval_point(t, c, k, x, 0, d, ell, h, c0, 0)
-        s = 0.0
-        for j in range(d):  # np.linalg.norm's order: left to right
-            e = c0[0, j] - pts[i, j]
-            s = e * e if j == 0 else s + e * e
-        di = np.sqrt(s)
+            _pos(t, c, x, ell, d, buf, _C0)
+            di = _norm_diff(buf, _C0, pts, i, d)
+        else:
+            di = np.nan
         if di > tol:
-            x, d2, hint = _newton_point(t, c, k, pts[i], x, iterations, a, b, eps, d, h,
-                                        c0, c1, c2, n0, n1, n2, r, hint)
+            x, d2, hint = _newton_point(t, c, pts, i, x, iterations, a, b, eps, d, buf, hint)
             di = np.sqrt(d2)
         uf[i] = x
         dist[i] = di if np.isfinite(di) else np.inf
@@ -373,31 +395,23 @@ def _maximum(x, y):
     return x if x >= y else y
 
 
-@_jit
-def _segment_distance(pc, a, b, d, row):
-    """:func:`~nurbspost.core.distance.segment_distances` of point ``pc[row]`` to the
-    segment ``a -> b`` (same operations: einsum dot products, clip, norm)."""
-    ll0 = 0.0
-    ll1 = 0.0
-    pa0 = 0.0
-    pa1 = 0.0
-    for j in range(d):
-        ab = b[j] - a[j]
-        if j % 2 == 0:
-            ll0 = ll0 + ab * ab
-            pa0 = pa0 + (pc[row, j] - a[j]) * ab
-        else:
-            ll1 = ll1 + ab * ab
-            pa1 = pa1 + (pc[row, j] - a[j]) * ab
-    ll = ll0 + ll1
-    s = (pa0 + pa1) / (ll if ll > 0 else 1.0)
-    if s == s:
-        s = min(max(s, 0.0), 1.0)
-    acc = 0.0
-    for j in range(d):
-        e = pc[row, j] - (a[j] + s * (b[j] - a[j]))
-        acc = e * e if j == 0 else acc + e * e
-    return np.sqrt(acc)
+@_inline
+def _d12_into(t, c, x, ell, d, buf, r1, r2):
+    """First and second derivative of the cubic at ``x`` (interval ``ell`` >= 0) into rows
+    ``r1, r2`` of ``buf``."""
+    bb = _cubic_levels(t, ell, x)
+    _combine4(c, ell - 3, d, bb[4], bb[5], bb[6], bb[7], buf, r1)
+    _combine4(c, ell - 3, d, bb[8], bb[9], bb[10], bb[11], buf, r2)
+
+
+@_inline
+def _s1_cross2(buf, r1, r2, d):
+    """``|C'|^2`` and ``max(|C'|^2 |C''|^2 - (C'.C'')^2, 0)`` as :func:`curvature_of`
+    (before its power ``s1 ** 1.5``)."""
+    a1 = _dot(buf, r1, r1, d)
+    a2 = _dot(buf, r2, r2, d)
+    a12 = _dot(buf, r1, r2, d)
+    return a1, _maximum(a1 * a2 - a12 * a12, 0.0)
 
 
 @_jit
@@ -405,19 +419,17 @@ def guards_raw(t, c, k, pts, uf, bow_check, kappa_check, allowance):
     """The parts of :meth:`_RegionProblem.guards` before numpy's ``s1 ** 1.5``: per segment
     the bow at 1/4, 1/2, 3/4 of its parameter gap minus ``allowance`` (the largest of the
     three), and at 0, 1/2, 1 of the gap ``s1 = |C'|^2`` and ``max(s1 |C''|^2 - (C'.C'')^2,
-    0)``, each ``(3 (m - 1),)`` in the order of the fractions. Returns ``(bow, s1, cross2)``."""
+    0)``, each ``(3 (m - 1),)`` in the order of the fractions (a cubic; nan parameters give
+    nan). Returns ``(bow, s1, cross2)``."""
     m, d = pts.shape
     ns = m - 1
-    lo_d = t[k]
-    hi_d = t[t.size - k - 1]
+    lo_d = t[3]
+    hi_d = t[t.size - 4]
     bow = np.zeros(ns)
     s1 = np.zeros(3 * ns)
     cross2 = np.zeros(3 * ns)
-    h = np.empty(2 * k + 2)
-    c0 = np.empty((1, d))
-    c1 = np.empty((1, d))
-    c2 = np.empty((1, d))
-    hint = k
+    buf = np.empty((3, d))
+    hint = 3
     for i in range(ns):
         lo = uf[i]
         gap = uf[i + 1] - lo
@@ -426,33 +438,27 @@ def guards_raw(t, c, k, pts, uf, bow_check, kappa_check, allowance):
             for q in range(3):
                 x = lo + (0.25, 0.5, 0.75)[q] * gap
                 x = min(max(x, lo_d), hi_d) if x == x else x
-                ell = _find_interval(t, k, x, hint)
+                ell = _find_interval(t, 3, x, hint)
                 if ell >= 0:
                     hint = ell
-                _eval_point(t, c, k, x, 0, d, ell, h, c0, 0)
-                dq = _segment_distance(c0, pts[i], pts[i + 1], d, 0)
+                    _pos(t, c, x, ell, d, buf, 0)
+                    dq = _segdist(buf, 0, pts, i, d)
+                else:
+                    dq = np.nan
                 worst = dq if q == 0 else _maximum(worst, dq)
             bow[i] = worst - allowance[i]
         if kappa_check:
             for q in range(3):
                 x = lo + (0.0, 0.5, 1.0)[q] * gap
                 x = min(max(x, lo_d), hi_d) if x == x else x
-                ell = _find_interval(t, k, x, hint)
+                ell = _find_interval(t, 3, x, hint)
                 if ell >= 0:
                     hint = ell
-                if k == 3 and ell >= 0:
-                    bb = _cubic_levels(t, ell, x)
-                    _combine4(c, ell - 3, d, bb[4], bb[5], bb[6], bb[7], c1, 0)
-                    _combine4(c, ell - 3, d, bb[8], bb[9], bb[10], bb[11], c2, 0)
+                    _d12_into(t, c, x, ell, d, buf, 1, 2)
+                    s1[q * ns + i], cross2[q * ns + i] = _s1_cross2(buf, 1, 2, d)
                 else:
-                    _eval_point(t, c, k, x, 1, d, ell, h, c1, 0)
-                    _eval_point(t, c, k, x, 2, d, ell, h, c2, 0)
-                a1 = _dot(c1, c1, d)
-                a2 = _dot(c2, c2, d)
-                a12 = _dot(c1, c2, d)
-                s1[q * ns + i] = a1
-                cr = a1 * a2 - a12 * a12
-                cross2[q * ns + i] = _maximum(cr, 0.0)
+                    s1[q * ns + i] = np.nan
+                    cross2[q * ns + i] = np.nan
     return bow, s1, cross2
 
 
@@ -551,43 +557,19 @@ def _clipped(x, lo, hi):
 
 
 @_jit
-def _d12(t, c, k, x, d, h, c1, c2, hint):
-    """First and second derivative at ``x`` (clipped to the domain) into ``c1, c2``; the
-    interval, for the next search."""
-    ell = _find_interval(t, k, x, hint)
-    if k == 3 and ell >= 0:
-        bb = _cubic_levels(t, ell, x)
-        _combine4(c, ell - 3, d, bb[4], bb[5], bb[6], bb[7], c1, 0)
-        _combine4(c, ell - 3, d, bb[8], bb[9], bb[10], bb[11], c2, 0)
-        return ell
-    _eval_point(t, c, k, x, 1, d, ell, h, c1, 0)
-    _eval_point(t, c, k, x, 2, d, ell, h, c2, 0)
-    return ell if ell >= 0 else hint
-
-
-@_jit
-def _s1_cross2(c1, c2, d):
-    """``|C'|^2`` and ``max(|C'|^2 |C''|^2 - (C'.C'')^2, 0)`` as :func:`curvature_of`."""
-    a1 = _dot(c1, c1, d)
-    a2 = _dot(c2, c2, d)
-    a12 = _dot(c1, c2, d)
-    return a1, _maximum(a1 * a2 - a12 * a12, 0.0)
-
-
-@_jit
 def _kappa(s1, cross2, s1_15):
     return np.sqrt(cross2) / s1_15 if s1 > 0 else 0.0
 
 
 @_jit
 def band_pilot(t, c, k, d, u_foot):
-    """Stage 1 of :func:`~nurbspost.core.distance.segment_band_bounds`: the interval ends
-    ``brk`` (domain ends and the running maximum of the foot parameters, clipped), and at
-    each interval's middle ``|C'|`` and the two parts of the curvature before numpy's power.
-    Returns ``(brk, speed, s1, cross2)``."""
+    """Stage 1 of :func:`~nurbspost.core.distance.segment_band_bounds` (a cubic): the
+    interval ends ``brk`` (domain ends and the running maximum of the foot parameters,
+    clipped), and at each interval's middle ``|C'|`` and the two parts of the curvature
+    before numpy's power. Returns ``(brk, speed, s1, cross2)``."""
     n = u_foot.size
-    a = t[k]
-    b = t[t.size - k - 1]
+    a = t[3]
+    b = t[t.size - 4]
     brk = np.empty(n + 2)
     brk[0] = a
     run = u_foot[0]
@@ -599,18 +581,21 @@ def band_pilot(t, c, k, d, u_foot):
     speed = np.empty(n + 1)
     s1 = np.empty(n + 1)
     cross2 = np.empty(n + 1)
-    h = np.empty(2 * k + 2)
-    c1 = np.empty((1, d))
-    c2 = np.empty((1, d))
-    hint = k
+    buf = np.empty((3, d))
+    hint = 3
     for i in range(n + 1):
         x = _clipped(0.5 * (brk[i] + brk[i + 1]), a, b)
-        hint = _d12(t, c, k, x, d, h, c1, c2, hint)
+        ell = _find_interval(t, 3, x, hint)
+        if ell < 0:
+            speed[i] = s1[i] = cross2[i] = np.nan
+            continue
+        hint = ell
+        _d12_into(t, c, x, ell, d, buf, 1, 2)
         acc = 0.0
         for j in range(d):
-            acc = c1[0, j] * c1[0, j] if j == 0 else acc + c1[0, j] * c1[0, j]
+            acc = buf[1, j] * buf[1, j] if j == 0 else acc + buf[1, j] * buf[1, j]
         speed[i] = np.sqrt(acc)
-        s1[i], cross2[i] = _s1_cross2(c1, c2, d)
+        s1[i], cross2[i] = _s1_cross2(buf, 1, 2, d)
     return brk, speed, s1, cross2
 
 
@@ -619,9 +604,9 @@ def band_samples(t, c, k, d, brk, speed, s1, cross2, s1_15, sagitta_tol):
     """Stage 2: the chords per interval (``ceil(L sqrt(max(kappa, 1e-12) / (8 tol)))``,
     1..64, as numpy's cast and clip give it), the sample parameters, the points there and the
     curvature parts at the samples and the chord middles. Returns
-    ``(u, owner, pts, s1u, cru, s1m, crm)``."""
-    a = t[k]
-    b = t[t.size - k - 1]
+    ``(owner, pts, s1u, cru, s1m, crm)``."""
+    a = t[3]
+    b = t[t.size - 4]
     ni = brk.size - 1
     kk = np.empty(ni, dtype=np.int64)
     total = 0
@@ -652,22 +637,32 @@ def band_samples(t, c, k, d, brk, speed, s1, cross2, s1_15, sagitta_tol):
     cru = np.empty(total + 1)
     s1m = np.empty(total)
     crm = np.empty(total)
-    h = np.empty(2 * k + 2)
-    c0 = np.empty((1, d))
-    c1 = np.empty((1, d))
-    c2 = np.empty((1, d))
-    hint = k
+    buf = np.empty((3, d))
+    hint = 3
     for i in range(total + 1):
         x = _clipped(u[i], a, b)
-        hint = _eval012(t, c, k, x, d, h, c0, c1, c2, hint)
-        for j in range(d):
-            pts[i, j] = c0[0, j]
-        s1u[i], cru[i] = _s1_cross2(c1, c2, d)
+        ell = _find_interval(t, 3, x, hint)
+        if ell < 0:
+            for j in range(d):
+                pts[i, j] = np.nan
+            s1u[i] = cru[i] = np.nan
+            continue
+        hint = ell
+        bb = _cubic_levels(t, ell, x)
+        _combine4(c, ell - 3, d, bb[0], bb[1], bb[2], bb[3], pts, i)
+        _combine4(c, ell - 3, d, bb[4], bb[5], bb[6], bb[7], buf, 1)
+        _combine4(c, ell - 3, d, bb[8], bb[9], bb[10], bb[11], buf, 2)
+        s1u[i], cru[i] = _s1_cross2(buf, 1, 2, d)
     for i in range(total):
         x = _clipped(0.5 * (u[i] + u[i + 1]), a, b)
-        hint = _d12(t, c, k, x, d, h, c1, c2, hint)
-        s1m[i], crm[i] = _s1_cross2(c1, c2, d)
-    return u, owner, pts, s1u, cru, s1m, crm
+        ell = _find_interval(t, 3, x, hint)
+        if ell < 0:
+            s1m[i] = crm[i] = np.nan
+            continue
+        hint = ell
+        _d12_into(t, c, x, ell, d, buf, 1, 2)
+        s1m[i], crm[i] = _s1_cross2(buf, 1, 2, d)
+    return owner, pts, s1u, cru, s1m, crm
 
 
 @_jit
@@ -686,7 +681,7 @@ def band_finish(points, owner, cpts, s1u, cru, s1u_15, s1m, crm, s1m_15):
         segs[i] = sg
         for off in range(4):
             s = min(max(sg + off - 2, 0), n - 2)
-            dist[off, i] = _segment_distance(cpts, points[s], points[s + 1], d, i)
+            dist[off, i] = _segdist(cpts, i, points, s, d)
     for j in range(total):
         k0 = _kappa(s1u[j], cru[j], s1u_15[j])
         km = _kappa(s1m[j], crm[j], s1m_15[j])
@@ -735,3 +730,41 @@ def schoenberg_whitney(u, t, k):
         if not (u[assign] < upper or (j == n - 1 and u[assign] <= upper)):
             return j
     return -1
+
+
+
+
+@_jit
+def within_between(t, c, k, us, ref, tangent, limit):
+    """The knot-removal test of :func:`~nurbspost.core.knots._within_between` on a cubic: at
+    the parameters ``us`` the curve's offset from the reference points ``ref``, less its part
+    along the unit ``tangent`` (``diff -= einsum(diff, tangent) tangent``), no longer than
+    ``limit`` (``np.linalg.norm``); False on nan, as ``max() <= limit`` is."""
+    m, d = ref.shape
+    buf = np.empty((2, d))
+    lo = t[3]
+    hi = t[t.size - 4]
+    hint = 3
+    for i in range(m):
+        x = _clipped(us[i], lo, hi)
+        ell = _find_interval(t, 3, x, hint)
+        if ell < 0:
+            return False
+        hint = ell
+        _pos(t, c, x, ell, d, buf, 0)
+        for j in range(d):
+            buf[1, j] = buf[0, j] - ref[i, j]
+        e0 = 0.0
+        e1 = 0.0
+        for j in range(0, d, 2):
+            e0 = e0 + buf[1, j] * tangent[i, j]
+        for j in range(1, d, 2):
+            e1 = e1 + buf[1, j] * tangent[i, j]
+        e = e0 + e1
+        acc = 0.0
+        for j in range(d):
+            v = buf[1, j] - e * tangent[i, j]
+            acc = v * v if j == 0 else acc + v * v
+        if not np.sqrt(acc) <= limit:
+            return False
+    return True

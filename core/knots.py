@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
 from .curve import NurbsCurve
 from .lsq import SchoenbergWhitneyError, interpolating_spline
 from .fit_problem import (BETWEEN_KEEP, DEGREE, PRUNE_KEEP, SPLIT_MIN, _RegionProblem,
@@ -137,12 +138,8 @@ def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16
             except SchoenbergWhitneyError:
                 return None
             ok = prob.quantizer.curve(trial) if prob.quantizer else trial
-            if between is not None:  # the cheapest test first: one evaluation
-                us, ref, tangent = between
-                diff = ok(us) - ref
-                diff -= np.einsum("ij,ij->i", diff, tangent)[:, None] * tangent
-                if not np.linalg.norm(diff, axis=1).max(initial=0.0) <= BETWEEN_KEEP * prob.tol:
-                    return None
+            if not _within_between(ok, between, prob.tol):  # the cheapest test first
+                return None
             return ok if prob.written_passes(ok, keep_tol) else None
 
         batch = max(1, t.size // 4)
@@ -313,6 +310,12 @@ def _within_between(curve: NurbsCurve, between, tol: float) -> bool:
     if between is None:
         return True
     us, ref, tangent = between
+    tck = curve.kernel_tck() if kernels.ENABLED else None
+    if tck is not None and 2 <= ref.shape[1] <= kernels.MAX_DIM:  # the same test, compiled
+        return kernels.within_between(*tck, np.ascontiguousarray(us, dtype=np.float64),
+                                      np.ascontiguousarray(ref, dtype=np.float64),
+                                      np.ascontiguousarray(tangent, dtype=np.float64),
+                                      BETWEEN_KEEP * tol)
     diff = curve(us) - ref
     diff -= np.einsum("ij,ij->i", diff, tangent)[:, None] * tangent
     return bool(np.linalg.norm(diff, axis=1).max(initial=0.0) <= BETWEEN_KEEP * tol)

@@ -238,7 +238,7 @@ def _lsq_dense(u, q, t, k, idx, start_tangent, end_tangent) -> NurbsCurve:
     ``B``, no BLAS call on a tiny matrix), one LU solve."""
     m, d = q.shape
     n = len(t) - k - 1
-    if kernels.ENABLED:  # the same sums in one compiled pass (kernels.lsq_kkt)
+    if kernels.ENABLED and k == 3:  # the same sums in one compiled pass (kernels.lsq_kkt)
         none = np.zeros(d)
         K, rhs = kernels.lsq_kkt(
             np.ascontiguousarray(u, dtype=np.float64), np.ascontiguousarray(q, dtype=np.float64),

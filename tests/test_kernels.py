@@ -46,7 +46,7 @@ def test_evaluate_is_scipys_de_boor_bit_for_bit():
     for trial in range(60):
         degree = (3, 3, 2, 5)[trial % 4]
         c, length = _random_curve(rng, degree=degree)
-        t, cc, p = c.plain_tck()
+        t, cc, p = c._tck
         x = np.r_[np.sort(rng.uniform(0, length, 150)), 0.0, length, c.knots]
         for nu in range(4):
             ref = _dierckx.evaluate_spline(t, cc, p, x, nu, False)[:, :c.ndim]
@@ -161,3 +161,23 @@ def test_schoenberg_whitney_check_matches_the_numpy_code(numpy_path):
         assert got == numpy_path(lambda: verdict(u, t)), trial
         outcomes.add(got is None)
     assert outcomes == {True, False}  # both verdicts occur
+
+
+def test_between_test_matches_the_numpy_code(numpy_path):
+    """knot removal's cheapest test (the curve near the points' interpolating spline between
+    them): the same verdict; both verdicts occur."""
+    from nurbspost.core.knots import _within_between
+
+    rng = np.random.default_rng(9)
+    verdicts = []
+    for trial in range(80):
+        c, length = _random_curve(rng, d=3)
+        us = np.sort(rng.uniform(0, length, 90))
+        ref = c(us) + rng.normal(scale=0.002, size=(90, 3))
+        tangent = c(us, 1)
+        tangent = tangent / np.linalg.norm(tangent, axis=1)[:, None]
+        tol = float(rng.choice([0.001, 0.003, 0.01]))
+        got = _within_between(c, (us, ref, tangent), tol)
+        assert got == numpy_path(lambda: _within_between(c, (us, ref, tangent), tol)), trial
+        verdicts.append(got)
+    assert True in verdicts and False in verdicts
