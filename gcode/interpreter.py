@@ -18,6 +18,7 @@ from .modal import (_ARC_LETTERS, _AXIS_CONSUMING, _BASIC, _CYCLES, _FAST_MODES,
 from .model import Block, ModalState, _frozen6
 from .motion import MotionMixin
 from .nurbs_read import CURVE_READERS
+from .flow import CALL_G, CALL_M, MACRO_MODAL_OFF, MACRO_MODAL_ON, is_target, moves_unanchored
 from .tokens import (_AXIS, _FAST_TOKEN, _G, _G_CANON, _LETTER_INFO, _LETTERS, _MESSAGE_M,
                      _PARAM, _canon, _careful_tokens, _Tokens, _words_of)
 
@@ -33,6 +34,7 @@ LINE_READERS: list = []
 """``reader(it, idx, line_no, text, raw, state, cur, known) -> (Block, cur, known) or None``:
 asked first, in order, for every line the fast path does not take (outside curves and after
 program end), for dialect lines the tokenizer cannot read (Siemens ``BSPLINE``, ``PL=``)."""
+
 
 
 def split_lines(text: str) -> list:
@@ -79,8 +81,11 @@ def is_fittable(motion, simple: bool, has_comment: bool, block_delete: bool, ns:
 
 
 class _Interpreter(MotionMixin):
-    def __init__(self, filename: str):
+    def __init__(self, filename: str, targets=frozenset()):
         self.filename = filename
+        self.targets = frozenset(targets)  # sequence numbers jumps name (:mod:`.flow`)
+        self.relative = set(range(6))      # axes no absolute word has given yet
+        self.undecided = set()             # modal groups / "feed" a / block left open
         self.g92 = [0.0] * 6
         self.g92_saved = [0.0] * 6
         self.local = [0.0] * 6
@@ -140,6 +145,9 @@ class _Interpreter(MotionMixin):
         line_factory = _line
         frozen6 = _frozen6
         slow = self._slow_block
+        relative = self.relative
+        undecided = self.undecided
+        targets = self.targets
         findall = _FAST_TOKEN.findall
         AXIS, G, PARAM = _AXIS, _G, _PARAM
         FAST_MODES = _FAST_MODES
@@ -253,7 +261,9 @@ class _Interpreter(MotionMixin):
                 elif mode is None:
                     bad = None              # axis words without a motion mode: the error
             if (bad is not False or mcodes is not None or state.motion not in FAST_MODES
-                    or (gcodes is not None and (len(gcodes) != 1 or gcodes[0] not in FAST_MODES))):
+                    or (gcodes is not None and (len(gcodes) != 1 or gcodes[0] not in FAST_MODES))
+                    or undecided or (params is not None and (
+                        "O" in params or (targets and is_target(params, targets))))):
                 # rare constructs, lenient cases and errors: the general path
                 if bad or (mcodes is not None and not _MESSAGE_M.isdisjoint(mcodes)):
                     # M117 free text too; dialect line readers are asked first (slow path)
@@ -312,6 +322,10 @@ class _Interpreter(MotionMixin):
                     element = line_factory(xyz, nxyz)
                     fittable = is_fittable(mode, simple, comments is not None, False, ns, False,
                                            cur, new)
+                    if fittable and relative and moves_unanchored(relative, cur, new):
+                        fittable = False     # moves an axis the program has not anchored
+                if relative and ns.distance == "G90":
+                    relative.difference_update(axes)
                 ns.position = end
                 cur = new
                 known = new_known
@@ -335,9 +349,14 @@ class _Interpreter(MotionMixin):
             tk = _careful_tokens(raw, line_no, self.filename, lenient=self.ended)
         words = None if tk.words is None else tuple(tk.words)     # None: built lazily
         comments = tuple(tk.comments)
+        if self.targets and is_target(tk.params, self.targets):
+            self.relative.update(range(6))  # a jump target: reached from elsewhere too
         ns = state.copy()
         pos = state.position
         if self.ended or tk.opaque:
+            if tk.opaque and not self.ended and not tk.tape:
+                # control flow, a command: where the tool is afterwards is not known
+                self.relative.update(range(6))
             return (Block(idx, line_no, text_i, words, comments, ns, pos, pos, None, None, False,
                           None), cur, known)
         if self.curve is not None:
@@ -458,6 +477,10 @@ class _Interpreter(MotionMixin):
         element = None
         fittable = False
         if unknown:
+            if MACRO_MODAL_ON in unknown:    # every move calls the macro until G67
+                self.transform.add("macro")
+            if MACRO_MODAL_OFF in unknown:
+                self.transform.discard("macro")
             if axes and not consumed:
                 n = fresh()
                 for i in axes:
@@ -534,5 +557,46 @@ class _Interpreter(MotionMixin):
             for m in tk.mcodes:
                 if m in _PROGRAM_END:
                     self.ended = True
+        # ---- what the reader cannot follow (:mod:`.flow`) ----
+        if fittable and self.relative and moves_unanchored(self.relative, cur, new):
+            fittable = False                 # moves an axis the program has not anchored
+        if (tk.block_delete or self.undecided or CALL_G.intersection(gcodes) or "O" in params
+                or (tk.mcodes and not CALL_M.isdisjoint(tk.mcodes))):
+            self._uncertain(tk, gcodes, params, cur, new, state, f_word)
+            fittable = False
+        elif self.relative and axes and not g53 and (nonmodal == "G92" or (
+                ns.distance == "G90" and not consumed)):
+            self.relative.difference_update(axes)
         return (Block(idx, line_no, text_i, words, comments, ns, pos, end, motion, element,
                       fittable, f_word), new, new_known)
+
+    def _uncertain(self, tk, gcodes, params, cur, new, state, f_word) -> None:
+        """After a block the control may not run as read (:mod:`.flow`), the axes whose
+        position is an assumption become unanchored: every axis after a call or return; the
+        axes a ``/`` block changes (its F and modal G words that change the mode ``state``
+        had leave those undecided); the axes any block changes while something is undecided
+        (its own F and G words decide theirs)."""
+        undecided = self.undecided
+        everything = range(6)
+        if (CALL_G.intersection(gcodes) or "O" in params        # a call, a program start
+                or (tk.mcodes and not CALL_M.isdisjoint(tk.mcodes))):
+            self.relative.update(everything)
+            return
+        if tk.block_delete:
+            if f_word is not None and f_word != state.feed:
+                undecided.add("feed")
+            for g in gcodes:
+                grp = _GROUP.get(g)
+                if grp is None:          # a code the reader does not know: anything may differ
+                    self.relative.update(everything)
+                    return
+                if getattr(state, grp, None) != g:      # the modal state's own groups
+                    undecided.add(grp)
+        else:
+            if "F" in params:
+                undecided.discard("feed")
+            for g in gcodes:
+                undecided.discard(_GROUP.get(g))
+            if not undecided:
+                return
+        self.relative.update(i for i in everything if not new[i] == cur[i])

@@ -120,6 +120,7 @@ from collections.abc import Iterable, Iterator
 
 from ..core.errors import InputError
 from .chains import find_chains, stream_items  # noqa: F401  (public API)
+from .flow import jump_targets
 from .interpreter import _Interpreter, split_lines  # noqa: F401
 from .modal import AXES, MM_PER_INCH  # noqa: F401
 from .model import Block, Chain, ModalState, Program  # noqa: F401
@@ -136,8 +137,9 @@ CHUNK_BYTES = 1 << 22
 
 
 def read_program(text: str, filename: str = "<stdin>") -> Program:
-    """Read a whole program from ``text`` (see the module documentation)."""
-    it = _Interpreter(filename)
+    """Read a whole program from ``text`` (see the module documentation); the lines its jumps
+    name are found first (:func:`~nurbspost.gcode.flow.jump_targets`)."""
+    it = _Interpreter(filename, jump_targets(text))
     # the blocks hold no reference cycles; cyclic GC passes over millions of new objects
     # would double the reading time
     was_enabled = gc.isenabled()
@@ -154,9 +156,9 @@ class BlockReader:
     """An iterator of the blocks of ``lines`` (see :func:`read_blocks`); ``units`` is
     ``"G20"`` once any block has selected inch, as :attr:`Program.units`."""
 
-    def __init__(self, lines: Iterable[str], filename: str = "<stdin>"):
+    def __init__(self, lines: Iterable[str], filename: str = "<stdin>", targets=frozenset()):
         self.filename = filename
-        self._it = _Interpreter(filename)
+        self._it = _Interpreter(filename, targets)
         self._gen = self._it.blocks(lines)
 
     def __iter__(self) -> Iterator[Block]:
@@ -170,32 +172,36 @@ class BlockReader:
         return "G20" if self._it.ever_g20 else "G21"
 
 
-def read_blocks(lines: Iterable[str], filename: str = "<stdin>") -> BlockReader:
+def read_blocks(lines: Iterable[str], filename: str = "<stdin>",
+                targets=frozenset()) -> BlockReader:
     """The blocks of a program as it is read: ``lines`` is any iterable of its lines *with*
     their terminators (:func:`file_lines`, :func:`split_lines`, an open text file read with
-    ``newline=""`` whose lines end in ``\\n``). Exactly the blocks of :func:`read_program`."""
-    return BlockReader(lines, filename)
+    ``newline=""`` whose lines end in ``\\n``). Exactly the blocks of :func:`read_program`
+    when ``targets`` are the program's jump targets (:func:`~nurbspost.gcode.flow.jump_targets`,
+    :func:`~nurbspost.gcode.flow.file_jump_targets`: a reader that fits must know them)."""
+    return BlockReader(lines, filename, targets)
 
 
 class ItemReader(BlockReader):
     """An iterator of the blocks and :class:`~nurbspost.gcode.runs.MoveRun` objects of a
     program given as text chunks (see :func:`read_items`)."""
 
-    def __init__(self, chunks: Iterable[str], filename: str = "<stdin>"):
+    def __init__(self, chunks: Iterable[str], filename: str = "<stdin>", targets=frozenset()):
         from .runs import interpret_items
 
         self.filename = filename
-        self._it = _Interpreter(filename)
+        self._it = _Interpreter(filename, targets)
         self._gen = interpret_items(self._it, chunks)
 
 
-def read_items(chunks: Iterable[str], filename: str = "<stdin>") -> ItemReader:
+def read_items(chunks: Iterable[str], filename: str = "<stdin>",
+               targets=frozenset()) -> ItemReader:
     """The program of the text ``chunks`` (:func:`file_chunks`; any split of the text after
     line ends, such as ``[text]``) as :class:`Block` objects and, for runs of plain G1 lines,
     :class:`~nurbspost.gcode.runs.MoveRun` objects (one per run: positions as an array, no
     Block per line). :func:`nurbspost.gcode.runs.expand` turns them into exactly the blocks of
-    :func:`read_blocks`."""
-    return ItemReader(chunks, filename)
+    :func:`read_blocks` (``targets``: as there)."""
+    return ItemReader(chunks, filename, targets)
 
 
 def file_chunks(path, chunk: int = CHUNK_BYTES) -> Iterator[str]:

@@ -252,6 +252,10 @@ def _run(it, text: str, idx: int):
     neg = isf & (vals < 0)
     if neg.any():
         bad[line[neg]] = True
+    if it.targets:                               # jump targets: the line path's rule
+        isn = code == _N
+        tgt = np.isin(vals[isn], np.fromiter(it.targets, dtype=float))
+        bad[line[isn][tgt]] = True
     has_g = count[:, _G] > 0
 
     def by_lines(a, b):
@@ -268,13 +272,25 @@ def _run(it, text: str, idx: int):
                 k = s
             st = it.state
             # the line path's own fittable rule (G94, G40, ...) for a plain G1 line here
-            if (not it.ended and it.curve is None and not it.transform and it.known
-                    and (st.motion == "G1" or has_g[s])
-                    and _interp.is_fittable("G1", True, False, False, st, False, None, None)):
-                yield from _emit(it, text, idx, s, e, starts_at, ends_at, line, code, vals,
+            ok = (not it.ended and it.curve is None and not it.transform and it.known
+                  and not it.undecided and (st.motion == "G1" or has_g[s])
+                  and _interp.is_fittable("G1", True, False, False, st, False, None, None))
+            stop = e
+            rel = [c for c in (_X, _Y, _Z) if c in it.relative]
+            if ok and rel:
+                # a line naming an axis no absolute word has given yet goes to the line path
+                # (under G90 it anchors the axis; the lines after it can be a run again)
+                named = np.flatnonzero((count[s:e, rel] > 0).any(axis=1))
+                if len(named):
+                    stop = s + int(named[0])
+                    ok = stop - s >= MIN_RUN
+            if ok:
+                yield from _emit(it, text, idx, s, stop, starts_at, ends_at, line, code, vals,
                                  has_g)
-                k = e
-                break
+                k = s = stop
+                if stop == e:
+                    break
+                continue
             s += 1             # this line by the line path; maybe the rest is a run
     if k < m_all:
         yield from by_lines(k, m_all)

@@ -101,7 +101,7 @@ class _Tokens:
     """Result of the careful (slow) tokenizer."""
 
     __slots__ = ("words", "comments", "gcodes", "mcodes", "axes", "params", "simple",
-                 "block_delete", "opaque", "lead")
+                 "block_delete", "opaque", "lead", "tape")
 
     def __init__(self):
         self.words = []
@@ -114,6 +114,7 @@ class _Tokens:
         self.block_delete = False
         self.opaque = False
         self.lead = None          # letter of the first word other than N
+        self.tape = False         # '%' or end-of-file mark: opaque, but no control flow
 
 
 _EXTENDED = re.compile(r"\s*[A-Z_][A-Z0-9_]{3,}(?=[\s;]|$)")   # Klipper-style commands
@@ -158,13 +159,13 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
         s = s[1:]
     st = s.lstrip()
     if not st.strip("\x1a"):                 # DOS end-of-file marker ^Z
-        out.opaque = True
+        out.opaque = out.tape = True
         return out
     if st.startswith("%"):
         rest = st[1:].strip()
         if rest:
             out.comments.append(rest)
-        out.opaque = True
+        out.opaque = out.tape = True
         return out
     if st.startswith("/"):
         out.block_delete = True

@@ -165,6 +165,7 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
     :func:`fit_program_whole`. ``jobs`` processes fit the chains (:mod:`.pool`; the same
     bytes for any number).
     """
+    from ..gcode.flow import file_jump_targets
     from ..gcode.reader import file_chunks, read_items
     from .io import atomic_output, read_text, write_atomic
 
@@ -178,7 +179,8 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
         return run.report
     from .regions import RegionLog, report_chunks
 
-    blocks = read_items(file_chunks(input), input)     # runs of plain G1 lines as arrays
+    # runs of plain G1 lines as arrays; the lines jumps name stay as written
+    blocks = read_items(file_chunks(input), input, file_jump_targets(input))
     kw = {} if window is None else {"window": window}
     try:
         with atomic_output(output) as write:

@@ -51,7 +51,8 @@ def test_words_and_n_numbers():
     assert all(isinstance(w, Word) for w in b0.words)
     assert isinstance(b0.words, tuple)
     assert b0.motion == b1.motion == "G1"
-    assert b0.fittable and b1.fittable
+    # the first move starts at the assumed origin (no axis anchored yet: gcode/flow.py)
+    assert not b0.fittable and b1.fittable
     assert xyz(b1) == [2, 2, 0]
     assert (b0.index, b0.line_no, b1.index, b1.line_no) == (0, 1, 1, 2)
 
@@ -83,7 +84,8 @@ def test_compact_words_lower_case_and_spaces():
 def test_modal_continuation():
     p = rd("G1 X1 F100\nX2\nY3\nZ-1\n")
     assert [b.motion for b in p.blocks] == ["G1"] * 4
-    assert all(b.fittable for b in p.blocks)
+    # a move that first gives an axis starts from an assumed position there (gcode/flow.py)
+    assert [b.fittable for b in p.blocks] == [False, True, False, False]
     assert xyz(p.blocks[-1]) == [2, 3, -1]
     assert p.blocks[1].state.feed == 100.0 and p.blocks[1].f_word is None
 
@@ -103,15 +105,16 @@ def test_comments_both_kinds():
 
 
 def test_percent_program_number_and_block_delete():
-    p = rd("%\nO1000 (PART)\nG1 X1 F10\n/G1 X5\nG1 X6\n%\n")
+    p = rd("%\nO1000 (PART)\nG1 X1 F10\n/G1 X5\nG1 X6\nG1 X7\n%\n")
     b = p.blocks
     assert b[0].words == () and b[0].motion is None
     assert [(w.letter, w.value) for w in b[1].words] == [("O", 1000.0)]
     assert b[1].comments == ("PART",)
     # block delete: read and executed (switch off) but never fittable
     assert b[3].motion == "G1" and xyz(b[3]) == [5, 0, 0] and not b[3].fittable
-    assert b[4].fittable and list(b[4].start[:3]) == [5, 0, 0]
-    assert b[5].words == ()
+    # the next move starts at X5 or X1 as the switch is: not fittable; the one after it is
+    assert not b[4].fittable and list(b[4].start[:3]) == [5, 0, 0] and b[5].fittable
+    assert b[6].words == ()
 
 
 def test_blank_lines_and_line_endings_round_trip():
@@ -266,9 +269,11 @@ def test_printer_flag_words_and_m_parameters():
 
 
 def test_klipper_extended_command_passed():
-    p = rd("G1 X1 F10\nSET_FAN_SPEED FAN=part SPEED=0.5\nEXCLUDE_OBJECT_START NAME=a\nG1 X2\n")
+    p = rd("G1 X1 F10\nSET_FAN_SPEED FAN=part SPEED=0.5\nEXCLUDE_OBJECT_START NAME=a\nG1 X2\n"
+           "G1 X3\n")
     assert p.blocks[1].words == () and p.blocks[1].motion is None
-    assert p.blocks[3].fittable
+    # a command may move the head (a macro): the first move after it stays
+    assert not p.blocks[3].fittable and p.blocks[4].fittable
 
 
 def test_program_end_stops_interpretation():
@@ -797,7 +802,7 @@ def test_arbitrary_programs_read_or_raise_input_error(lines):
 
 def test_axis_words_before_any_motion_mode_are_a_rapid():
     # G43 H1 Z50. before any G0/G1 (common in posts): Fanuc powers up in G00
-    p = rd("G21 G90\nG43 H1 Z50.\nX1\nG1 X2 F100\nX3 Y1\nX4 Y3\nX5 Y6\n")
+    p = rd("G21 G90\nG43 H1 Z50.\nX1 Y0\nG1 X2 F100\nX3 Y1\nX4 Y3\nX5 Y6\n")
     assert p.blocks[1].motion == "G0" and p.blocks[1].end[2] == 50.0
     assert p.blocks[2].motion == "G0" and not p.blocks[2].fittable
     assert [(c.first, c.last) for c in find_chains(p)] == [(3, 6)]

@@ -183,7 +183,8 @@ def test_errors_inside_runs_are_reported_at_their_line():
 def test_modal_features_in_runs(monkeypatch):
     monkeypatch.setattr(runs, "MIN_RUN", 3)
     # G91, G20 and feed changes inside runs: positions as the line path computes them
-    text = ("G20 G91 G1 X0 Y0 F10\n" + "X.1 Y-.05 Z.001\n" * 20
+    # (the G0 line anchors X Y Z: G91 moves from a stated point, gcode/flow.py)
+    text = ("G20 G90 G0 X0 Y0 Z0\nG91 G1 X0 Y0 F10\n" + "X.1 Y-.05 Z.001\n" * 20
             + "F20\n" + "X.1\n" * 5 + "X.1 F30\nX.1\nX.1 F30\nG90\n"
             + "X1 Y1\nX2\nY3 Z4\n")
     ref, err, n_runs = _assert_same(text)
@@ -191,7 +192,7 @@ def test_modal_features_in_runs(monkeypatch):
     got = [i for i in read_items([text], "t.nc") if type(i) is MoveRun]
     # one feed per run; the F30 line in a 30-feed run does not cut it
     assert [(r.line_no, len(r), r.feed) for r in got] == [
-        (2, 20, 254.0), (23, 5, 508.0), (28, 3, 762.0), (32, 3, 762.0)]
+        (3, 20, 254.0), (24, 5, 508.0), (29, 3, 762.0), (33, 3, 762.0)]
     # the running sum of G91 is sequential, as the line path adds: 20 x 0.1 inch
     x = 0.0
     for _ in range(20):
@@ -203,7 +204,7 @@ def test_modal_features_in_runs(monkeypatch):
 def test_runs_give_the_same_chains_and_bytes(monkeypatch):
     monkeypatch.setattr(runs, "MIN_RUN", 2)
     rng = random.Random(3)
-    text = _program(rng, 600)
+    text = _program(rng, 900)
     prog = read_program(text, "t.nc")
     ref_items = list(stream_items(iter(prog.blocks), window=37))
     got_items = list(stream_items(read_items([text], "t.nc"), window=37))

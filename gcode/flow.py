@@ -1,0 +1,114 @@
+"""Where the tool is after a block the reader cannot follow: calls, control flow, jumps, block
+delete, and a start the program never states.
+
+A curve replaces G01 lines only where every point of it is where the control would be. The
+reader follows the program line by line, as the control does when it runs straight through;
+these rules mark the places where the control may be somewhere else, so that no chain is
+fitted across them (the lines stay as written):
+
+* **Calls and returns** (``M98``, ``M198``, ``M97``, ``M99``, ``G65``, LinuxCNC ``o.. call``):
+  the subprogram may move anywhere, so after the block every axis is *unanchored* (below)
+  until an absolute word states it again. ``G66`` (modal macro call) makes
+  every move a macro call until ``G67``: moves in between are not geometry.
+* **Control flow and commands** (LinuxCNC o-words, Fanuc ``GOTO`` / ``IF`` / ``WHILE`` /
+  ``END`` lines, printer or controller commands the reader keeps as opaque text, ``O``
+  program numbers): every axis is unanchored after them. ``%`` and end-of-file marks are not.
+* **Jump targets**: a line whose sequence number a ``GOTO``, ``M99 P``, ``M97 P`` or ``M98 ..
+  H`` of the program names (:func:`jump_targets`) can be reached from elsewhere; every axis is
+  unanchored at its start, so it stays as written, with its ``N`` word.
+* **Block delete** (``/``): the block runs or not at the operator's switch. The axes it
+  changes are unanchored after it; a ``/`` block with an ``F`` or a modal G word leaves the feed
+  or that mode undecided (the interpreter's ``undecided`` set) until a block without ``/``
+  states it again, and no move is fitted while anything is undecided.
+* **Unanchored axes**: at the start of a program the position is an assumption (the reader
+  starts at 0), and after the blocks above it is the reader's guess (the position before the
+  call, the ``/`` block run). An axis is *anchored* again once an absolute (G90) word or G92
+  gives it; ``G91`` moves of an unanchored axis are relative to a point the program never
+  states. A move that changes an unanchored axis is not fitted (a G91 program, a subprogram
+  body, the first move after a call stay as written); an unanchored axis that does not move
+  (Z of a 2-D program, Z after a call) needs no anchor, since the writer leaves out the axes a
+  curve does not move. The reader keeps its guessed positions for everything else (analysis,
+  verification), as before.
+"""
+
+from __future__ import annotations
+
+import re
+
+from ..core.errors import InputError
+
+CALL_M = frozenset({"M97", "M98", "M99", "M198"})
+"""M codes that call or return from a subprogram (Fanuc, Haas ``M97`` local call)."""
+CALL_G = frozenset({"G65"})
+"""Macro calls (Fanuc custom macro B)."""
+MACRO_MODAL_ON, MACRO_MODAL_OFF = "G66", "G67"
+
+_JUMP_WORDS = (b"go", b"m9", b"m09")    # where a jump word can start (lower case)
+_TARGET_AT = re.compile(rb"(?:go\s*to|m0*99[ \t]*p|m0*97[ \t]*p|m0*98[^\n;(]*?h)[ \t]*(\d+)")
+
+
+def jump_targets(data) -> frozenset:
+    """The sequence numbers a program's jumps and local calls name: ``GOTO n`` (also in ``IF
+    [..] GOTO n``), ``M99 Pn``, ``M97 Pn``, ``M98 .. Hn`` (``data``: the text, str or bytes;
+    any case). Found by a literal search for the jump words and a match at each (a whole-text
+    regular expression over every ``G`` and ``M`` word costs twice a tokenisation).
+
+    >>> sorted(jump_targets("N10 G1 X1\\nIF [#1 GT 2] GOTO 600\\nM99 P20\\n"))
+    [20, 600]
+    """
+    if isinstance(data, str):
+        data = data.encode("utf-8", errors="surrogateescape")
+    low = data.lower()
+    out = set()
+    for word in _JUMP_WORDS:
+        at = low.find(word)
+        while at >= 0:
+            m = _TARGET_AT.match(low, at)
+            if m:
+                out.add(int(m.group(1)))
+            at = low.find(word, at + 1)
+    return frozenset(out)
+
+
+def file_jump_targets(path, chunk: int = 1 << 22) -> frozenset:
+    """:func:`jump_targets` of a file, read in pieces that end at line ends (a jump is one
+    line). Raises :class:`~nurbspost.core.errors.InputError` if the file cannot be read."""
+    out = set()
+    tail = b""
+    try:
+        fh = open(path, "rb")
+    except OSError as exc:
+        raise InputError(str(path), None, exc.strerror or str(exc)) from None
+    with fh:
+        while True:
+            data = fh.read(chunk)
+            if not data:
+                break
+            buf = tail + data
+            cut = buf.rfind(b"\n") + 1
+            if cut == 0:
+                tail = buf
+                continue
+            out |= jump_targets(buf[:cut])
+            tail = buf[cut:]
+    if tail:
+        out |= jump_targets(tail)
+    return frozenset(out)
+
+
+def is_target(params, targets) -> bool:
+    """Whether a block with parameters ``params`` (its ``N`` among them) is a jump target."""
+    if not targets or not params:
+        return False
+    n = params.get("N")
+    return n is not None and n == int(n) and int(n) in targets
+
+
+def moves_unanchored(relative, cur, new) -> bool:
+    """Whether a move from ``cur`` to ``new`` changes an axis of ``relative`` (an axis unknown
+    at both ends, NaN, does not count: it is not moved by the block)."""
+    for i in relative:
+        a, b = cur[i], new[i]
+        if a != b and (a == a or b == b):
+            return True
+    return False

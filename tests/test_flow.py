@@ -1,0 +1,157 @@
+"""Where the reader cannot follow the control (gcode/flow.py): calls, control flow, jump targets,
+block delete and a start the program never states leave their lines as written, and the
+fitted program does what the original does however the control runs it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from nurbspost.gcode.flow import file_jump_targets, jump_targets
+from nurbspost.gcode.interpreter import split_lines
+from nurbspost.gcode.reader import read_blocks, read_items, read_program
+from nurbspost.gcode.runs import expand
+from nurbspost.pipeline.fit import fit_path
+from nurbspost.pipeline.options import FitOptions
+from nurbspost.pipeline.verify import verify_texts
+from test_runs import _diff
+
+TOL = 0.005
+
+
+def _arc(n=60, r=20.0, a0=0.0, a1=math.pi / 2, cx=0.0, cy=0.0, fmt="G1 X{x:.3f} Y{y:.3f}",
+         relative=False):
+    a = np.linspace(a0, a1, n)
+    p = np.c_[cx + r * np.cos(a), cy + r * np.sin(a)]
+    if relative:
+        d = np.diff(np.round(p, 3), axis=0)
+        return [fmt.format(x=x, y=y) for x, y in d]
+    return [fmt.format(x=x, y=y) for x, y in p[1:]]
+
+
+def _fit(tmp_path, text, name="in.nc"):
+    src = tmp_path / name
+    src.write_text(text)
+    out = tmp_path / ("out_" + name)
+    fit_path(str(src), str(out), FitOptions(tol=TOL))
+    return out.read_text()
+
+
+def _first_curve_start(out):
+    lines = out.splitlines()
+    k = next(i for i, s in enumerate(lines) if s.startswith("G06.2"))
+    return lines, k
+
+
+def test_jump_targets_found_in_any_case_and_in_pieces(tmp_path):
+    text = ("N10 G1 X1\nIF [#1 GT 2] GOTO 600\nm99 p20\nM98 P100 H30\ngo to 7\nM97P5\nM9\n"
+            "(go home)\nM099 P8\nN40 G1 X2\n")
+    assert sorted(jump_targets(text)) == [5, 7, 8, 20, 30, 600]
+    f = tmp_path / "j.nc"
+    f.write_text(text * 3)
+    assert file_jump_targets(f, chunk=16) == jump_targets(text)
+    assert jump_targets("G1 X1 Y2\nM9\nM30\n") == frozenset()
+
+
+def test_two_d_program_never_stating_z_still_fits(tmp_path):
+    # Z is never given (unanchored) but never moves: the curve leaves it out
+    text = "G21 G90 G94\nG1 X20 Y0 F300\n" + "\n".join(_arc()) + "\nM30\n"
+    out = _fit(tmp_path, text)
+    assert "G06.2" in out and " Z" not in out
+
+
+@pytest.mark.parametrize("head", ["G21 G91 G94 G17\nG1 F300\n",            # a G91 program
+                                  "G21 G90 G94\nG1 X20 Y0 F300\nM98 P2000\nG91\n",
+                                  "G21 G90 G94\nG1 X20 Y0 F300\no100 call\nG91\n"])
+def test_incremental_moves_from_an_unknown_point_stay_g01(tmp_path, head):
+    text = head + "\n".join(_arc(fmt="G1 X{x:.3f} Y{y:.3f}", relative=True)) + "\nM30\n"
+    assert _fit(tmp_path, text) == text
+
+
+@pytest.mark.parametrize("call", ["M98 P2000", "G65 P9010 A1.", "o<probe> call", "M99",
+                                  "GOTO 700", "O2000"])
+def test_first_move_after_a_call_or_jump_stays(tmp_path, call):
+    arc = _arc()
+    text = ("G21 G90 G94\nG1 X20 Y0 Z-1 F300\n" + call + "\n" + arc[0] + "\n"
+            + "\n".join(arc[1:]) + "\nM30\n")
+    out = _fit(tmp_path, text)
+    lines, k = _first_curve_start(out)
+    i = lines.index(call)
+    # the first move after the call stays, and the curve starts where it ended
+    assert lines[i + 1] == arc[0] and k == i + 2
+    x, y = (float(w[1:]) for w in arc[0].split()[1:3])
+    assert f"X{x:g}" in lines[k].replace(".000", "") or f"X{x}" in lines[k]
+    assert " Z" not in lines[k]            # Z unknown after the call, constant: not written
+
+
+def test_a_jump_target_keeps_its_line_and_number(tmp_path):
+    arc = _arc(120)
+    body = [f"N{100 + 10 * i} {s}" for i, s in enumerate(arc)]
+    text = ("G21 G90 G94\nG1 X20 Y0 F300\n" + "\n".join(body[:8]) + "\nGOTO 600\n"
+            + "\n".join(body[8:]) + "\nM30\n")
+    target = body[50]
+    text = text.replace(body[50].split()[0] + " ", "N600 ", 1)
+    out = _fit(tmp_path, text)
+    assert "N600 " + target.split(" ", 1)[1] in out.splitlines()
+    assert "G06.2" in out
+    # the whole-program reader finds the target too
+    prog = read_program(text, "t.nc")
+    blk = next(b for b in prog.blocks if b.text.startswith("N600"))
+    assert not blk.fittable
+
+
+def _switch(text, on):
+    """The program as the control runs it with the block-delete switch on or off."""
+    out = []
+    for s in split_lines(text):
+        if s.lstrip().startswith("/"):
+            if on:
+                continue
+            s = s.replace("/", "", 1)
+        out.append(s)
+    return "".join(out)
+
+
+@pytest.mark.parametrize("deleted", [
+    ["/G1 X{x:.3f} Y{y:.3f}"],                   # optional moves
+    ["/G1 X{x:.3f} Y{y:.3f} F900"],              # ... with a feed: undecided until F again
+    ["/G0 X{x:.3f} Y{y:.3f}"],                   # a rapid: the motion mode undecided
+])
+def test_block_delete_either_way_the_switch_is(tmp_path, deleted):
+    arc = _arc(150)
+    mid = _arc(150, fmt=deleted[0])[40:60]
+    text = ("G21 G90 G94\nG1 X20 Y0 F300\n" + "\n".join(arc[:40]) + "\n" + "\n".join(mid)
+            + "\n" + "\n".join(arc[60:100]) + "\nG1 F300\n" + "\n".join(arc[100:])
+            + "\nM30\n")
+    out = _fit(tmp_path, text)
+    assert out.count("G06.2") >= 2 and len(out.splitlines()) < len(text.splitlines())
+    for on in (False, True):
+        v = verify_texts(_switch(text, on), _switch(out, on), TOL)
+        assert v.ok, (on, v.max_deviation_mm)
+
+
+def test_reader_paths_agree_with_targets_and_calls():
+    arc = _arc(80)
+    text = ("N1 G21 G90 G94\nN2 G1 X20 Y0 F300\n"
+            + "\n".join(f"N{10 + i} {s}" for i, s in enumerate(arc[:30]))
+            + "\nM98 P12\n" + "\n".join(f"N{100 + i} {s}" for i, s in enumerate(arc[30:]))
+            + "\nG91\nG1 X1 Y1\nX1\nG90\n/G1 X3 Y4\nX5 Y5\nX6 Y6\nGOTO 12\nM30\n")
+    targets = jump_targets(text)
+    assert targets == {12}
+    ref = list(read_blocks(split_lines(text), "t.nc", targets))
+    lines = split_lines(text)
+    for size in (None, 5, 33):
+        chunks = [text] if size is None else ["".join(lines[i:i + size])
+                                              for i in range(0, len(lines), size)]
+        got = list(expand(read_items(chunks, "t.nc", targets)))
+        assert len(got) == len(ref)
+        for a, b in zip(ref, got):
+            assert _diff(a, b) is None, (a.line_no, _diff(a, b), a.text)
+    fittable = {b.text.strip() for b in ref if b.fittable}
+    assert "N12 " + arc[2] not in fittable          # a target
+    assert "N100 " + arc[30] not in fittable        # the first move after the call
+    assert "N101 " + arc[31] in fittable
+    assert "G1 X1 Y1" in fittable          # G91 after absolute moves anchored X and Y again
+    assert "X5 Y5" not in fittable and "X6 Y6" in fittable     # after the / block
