@@ -36,6 +36,7 @@ from __future__ import annotations
 import re
 
 from ..core.errors import InputError
+from .modal import _GROUP
 
 CALL_M = frozenset({"M97", "M98", "M99", "M198"})
 """M codes that call or return from a subprogram (Fanuc, Haas ``M97`` local call)."""
@@ -112,3 +113,35 @@ def moves_unanchored(relative, cur, new) -> bool:
         if a != b and (a == a or b == b):
             return True
     return False
+
+
+def unanchor_after(it, tk, gcodes, params, cur, new, state, f_word) -> None:
+    """After a block the control may not run as read, the interpreter ``it``'s axes whose
+    position is an assumption become unanchored: every axis after a call or return; the
+    axes a ``/`` block changes (its F and modal G words that change the mode ``state``
+    had leave those undecided); the axes any block changes while something is undecided
+    (its own F and G words decide theirs)."""
+    undecided = it.undecided
+    everything = range(6)
+    if (CALL_G.intersection(gcodes) or "O" in params        # a call, a program start
+            or (tk.mcodes and not CALL_M.isdisjoint(tk.mcodes))):
+        it.relative.update(everything)
+        return
+    if tk.block_delete:
+        if f_word is not None and f_word != state.feed:
+            undecided.add("feed")
+        for g in gcodes:
+            grp = _GROUP.get(g)
+            if grp is None:          # a code the reader does not know: anything may differ
+                it.relative.update(everything)
+                return
+            if getattr(state, grp, None) != g:      # the modal state's own groups
+                undecided.add(grp)
+    else:
+        if "F" in params:
+            undecided.discard("feed")
+        for g in gcodes:
+            undecided.discard(_GROUP.get(g))
+        if not undecided:
+            return
+    it.relative.update(i for i in everything if not new[i] == cur[i])

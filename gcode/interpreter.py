@@ -18,7 +18,8 @@ from .modal import (_ARC_LETTERS, _AXIS_CONSUMING, _BASIC, _CYCLES, _FAST_MODES,
 from .model import Block, ModalState, _frozen6
 from .motion import MotionMixin
 from .nurbs_read import CURVE_READERS
-from .flow import CALL_G, CALL_M, MACRO_MODAL_OFF, MACRO_MODAL_ON, is_target, moves_unanchored
+from .flow import (CALL_G, CALL_M, MACRO_MODAL_OFF, MACRO_MODAL_ON, is_target,
+                   moves_unanchored, unanchor_after)
 from .tokens import (_AXIS, _FAST_TOKEN, _G, _G_CANON, _LETTER_INFO, _LETTERS, _MESSAGE_M,
                      _PARAM, _canon, _careful_tokens, _Tokens, _words_of)
 
@@ -562,41 +563,10 @@ class _Interpreter(MotionMixin):
             fittable = False                 # moves an axis the program has not anchored
         if (tk.block_delete or self.undecided or CALL_G.intersection(gcodes) or "O" in params
                 or (tk.mcodes and not CALL_M.isdisjoint(tk.mcodes))):
-            self._uncertain(tk, gcodes, params, cur, new, state, f_word)
+            unanchor_after(self, tk, gcodes, params, cur, new, state, f_word)
             fittable = False
         elif self.relative and axes and not g53 and (nonmodal == "G92" or (
                 ns.distance == "G90" and not consumed)):
             self.relative.difference_update(axes)
         return (Block(idx, line_no, text_i, words, comments, ns, pos, end, motion, element,
                       fittable, f_word), new, new_known)
-
-    def _uncertain(self, tk, gcodes, params, cur, new, state, f_word) -> None:
-        """After a block the control may not run as read (:mod:`.flow`), the axes whose
-        position is an assumption become unanchored: every axis after a call or return; the
-        axes a ``/`` block changes (its F and modal G words that change the mode ``state``
-        had leave those undecided); the axes any block changes while something is undecided
-        (its own F and G words decide theirs)."""
-        undecided = self.undecided
-        everything = range(6)
-        if (CALL_G.intersection(gcodes) or "O" in params        # a call, a program start
-                or (tk.mcodes and not CALL_M.isdisjoint(tk.mcodes))):
-            self.relative.update(everything)
-            return
-        if tk.block_delete:
-            if f_word is not None and f_word != state.feed:
-                undecided.add("feed")
-            for g in gcodes:
-                grp = _GROUP.get(g)
-                if grp is None:          # a code the reader does not know: anything may differ
-                    self.relative.update(everything)
-                    return
-                if getattr(state, grp, None) != g:      # the modal state's own groups
-                    undecided.add(grp)
-        else:
-            if "F" in params:
-                undecided.discard("feed")
-            for g in gcodes:
-                undecided.discard(_GROUP.get(g))
-            if not undecided:
-                return
-        self.relative.update(i for i in everything if not new[i] == cur[i])
