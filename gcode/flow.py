@@ -6,7 +6,8 @@ reader follows the program line by line, as the control does when it runs straig
 these rules mark the places where the control may be somewhere else, so that no chain is
 fitted across them (the lines stay as written):
 
-* **Calls and returns** (``M98``, ``M198``, ``M97``, ``M99``, ``G65``, LinuxCNC ``o.. call``):
+* **Calls and returns** (``M98``, ``M198``, ``M97``, ``M99``, ``G65``, LinuxCNC ``o.. call``,
+  and the tool change ``M6``, a macro on most controls):
   the subprogram may move anywhere, so after the block every axis is *unanchored* (below)
   until an absolute word states it again. ``G66`` (modal macro call) makes
   every move a macro call until ``G67``: moves in between are not geometry.
@@ -38,8 +39,10 @@ import re
 from ..core.errors import InputError
 from .modal import _GROUP
 
-CALL_M = frozenset({"M97", "M98", "M99", "M198"})
-"""M codes that call or return from a subprogram (Fanuc, Haas ``M97`` local call)."""
+CALL_M = frozenset({"M6", "M97", "M98", "M99", "M198"})
+"""M codes that call or return from a subprogram (Fanuc, Haas ``M97`` local call), and the
+tool change ``M6``, a macro on most controls (Fanuc O9001 and the like move Z to a change
+position)."""
 CALL_G = frozenset({"G65"})
 """Macro calls (Fanuc custom macro B)."""
 MACRO_MODAL_ON, MACRO_MODAL_OFF = "G66", "G67"

@@ -71,7 +71,7 @@ def test_incremental_moves_from_an_unknown_point_stay_g01(tmp_path, head):
 
 
 @pytest.mark.parametrize("call", ["M98 P2000", "G65 P9010 A1.", "o<probe> call", "M99",
-                                  "GOTO 700", "O2000"])
+                                  "GOTO 700", "O2000", "T2 M06"])
 def test_first_move_after_a_call_or_jump_stays(tmp_path, call):
     arc = _arc()
     text = ("G21 G90 G94\nG1 X20 Y0 Z-1 F300\n" + call + "\n" + arc[0] + "\n"
