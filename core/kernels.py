@@ -21,29 +21,60 @@ pays the compilation.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 
 import numpy as np
 
-ENABLED = False
-if os.environ.get("NURBSPOST_JIT", "1") != "0":
+ENABLED = (os.environ.get("NURBSPOST_JIT", "1") != "0"
+           and importlib.util.find_spec("numba") is not None)
+"""Whether the callers use the kernels (numba installed and not switched off). numba is
+imported, and the kernels compiled or loaded from its cache, at the first call of a kernel,
+so commands that never fit or project pay nothing for it."""
+
+_INLINE = set()
+
+
+class _Lazy:
+    """A kernel before numba is imported: the first call of any kernel turns every one of
+    them into a numba dispatcher (:func:`_build`) and then runs it."""
+
+    def __init__(self, f):
+        self.py_func = f
+        self.__name__ = f.__name__
+        self.__doc__ = f.__doc__
+
+    def __call__(self, *args):
+        _build()
+        return globals()[self.__name__](*args)
+
+
+def _build():
+    global ENABLED
+    g = globals()
+    lazy = [name for name, v in g.items() if isinstance(v, _Lazy)]
     try:
-        import numba as _nb
-        ENABLED = True
-    except ImportError:  # pragma: no cover - numba is optional
+        import numba
+    except ImportError:  # pragma: no cover - find_spec saw it, the import failed
         ENABLED = False
+        for name in lazy:
+            g[name] = g[name].py_func
+        return
+    for name in lazy:
+        g[name] = numba.njit(cache=True, nogil=True, error_model="numpy",
+                             inline="always" if name in _INLINE else "never")(g[name].py_func)
 
 
 def _jit(f):
-    return _nb.njit(cache=True, nogil=True, error_model="numpy")(f) if ENABLED else f
+    return _Lazy(f)
 
 
 def _inline(f):
     """A small helper that calls others, inlined into its callers by numba: a call that
     LLVM does not inline passes (and reference-counts) every array argument, which costs
     more than the arithmetic of one point."""
-    return _nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")(f) \
-        if ENABLED else f
+    _INLINE.add(f.__name__)
+    return _Lazy(f)
 
 
 @_jit
@@ -436,7 +467,7 @@ def guards_raw(t, c, k, pts, uf, bow_check, kappa_check, allowance):
         if bow_check:
             worst = 0.0
             for q in range(3):
-                x = lo + (0.25, 0.5, 0.75)[q] * gap
+                x = lo + (0.25 if q == 0 else (0.5 if q == 1 else 0.75)) * gap
                 x = min(max(x, lo_d), hi_d) if x == x else x
                 ell = _find_interval(t, 3, x, hint)
                 if ell >= 0:
@@ -449,7 +480,7 @@ def guards_raw(t, c, k, pts, uf, bow_check, kappa_check, allowance):
             bow[i] = worst - allowance[i]
         if kappa_check:
             for q in range(3):
-                x = lo + (0.0, 0.5, 1.0)[q] * gap
+                x = lo + (0.0 if q == 0 else (0.5 if q == 1 else 1.0)) * gap
                 x = min(max(x, lo_d), hi_d) if x == x else x
                 ell = _find_interval(t, 3, x, hint)
                 if ell >= 0:
