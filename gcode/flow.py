@@ -36,8 +36,8 @@ from __future__ import annotations
 
 import re
 
-from ..core.errors import InputError
 from .modal import _GROUP
+from .source import file_byte_chunks
 
 CALL_M = frozenset({"M6", "M97", "M98", "M99", "M198"})
 """M codes that call or return from a subprogram (Fanuc, Haas ``M97`` local call), and the
@@ -74,29 +74,13 @@ def jump_targets(data) -> frozenset:
     return frozenset(out)
 
 
-def file_jump_targets(path, chunk: int = 1 << 22) -> frozenset:
-    """:func:`jump_targets` of a file, read in pieces that end at line ends (a jump is one
-    line). Raises :class:`~nurbspost.core.errors.InputError` if the file cannot be read."""
+def file_jump_targets(path) -> frozenset:
+    """:func:`jump_targets` of a file (``"-"``: standard input, which is then consumed), read
+    in pieces that end at line ends (a jump is one line). Raises
+    :class:`~nurbspost.core.errors.InputError` if the file cannot be read."""
     out = set()
-    tail = b""
-    try:
-        fh = open(path, "rb")
-    except OSError as exc:
-        raise InputError(str(path), None, exc.strerror or str(exc)) from None
-    with fh:
-        while True:
-            data = fh.read(chunk)
-            if not data:
-                break
-            buf = tail + data
-            cut = buf.rfind(b"\n") + 1
-            if cut == 0:
-                tail = buf
-                continue
-            out |= jump_targets(buf[:cut])
-            tail = buf[cut:]
-    if tail:
-        out |= jump_targets(tail)
+    for data in file_byte_chunks(path):
+        out |= jump_targets(data)
     return frozenset(out)
 
 

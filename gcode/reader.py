@@ -121,6 +121,7 @@ from collections.abc import Iterable, Iterator
 from ..core.errors import InputError
 from .chains import find_chains, stream_items  # noqa: F401  (public API)
 from .flow import jump_targets
+from .source import CHUNK_BYTES, file_byte_chunks  # noqa: F401  (CHUNK_BYTES: public)
 from .interpreter import _Interpreter, split_lines  # noqa: F401
 from .modal import AXES, MM_PER_INCH  # noqa: F401
 from .model import Block, Chain, ModalState, Program  # noqa: F401
@@ -132,8 +133,6 @@ __all__ = ["Word", "ModalState", "Block", "Chain", "Program", "read_program", "r
            "read_blocks", "read_items", "file_lines", "file_chunks", "find_chains", "stream_items",
            "MM_PER_INCH"]
 
-CHUNK_BYTES = 1 << 22
-"""Bytes read at a time by :func:`file_lines`."""
 
 
 def read_program(text: str, filename: str = "<stdin>") -> Program:
@@ -209,32 +208,8 @@ def file_chunks(path, chunk: int = CHUNK_BYTES) -> Iterator[str]:
     ending with a line end but the last, decoded UTF-8 with ``surrogateescape``; joined they
     are the text :func:`file_lines` splits. Raises :class:`InputError` if the file cannot be
     read."""
-    name = str(path)
-    if name == "-":
-        fh = sys.stdin.buffer
-    else:
-        try:
-            fh = open(path, "rb")
-        except OSError as exc:
-            raise InputError(name, None, exc.strerror or str(exc)) from None
-    try:
-        rest = b""
-        while True:
-            data = fh.read(chunk)
-            if not data:
-                break
-            data = rest + data
-            cut = data.rfind(b"\n") + 1
-            if cut == 0:
-                rest = data
-                continue
-            rest = data[cut:]
-            yield data[:cut].decode("utf-8", errors="surrogateescape")
-        if rest:
-            yield rest.decode("utf-8", errors="surrogateescape")
-    finally:
-        if fh is not sys.stdin.buffer:
-            fh.close()
+    for data in file_byte_chunks(path, chunk):
+        yield data.decode("utf-8", errors="surrogateescape")
 
 
 def file_lines(path, chunk: int = CHUNK_BYTES) -> Iterator[str]:
@@ -242,41 +217,19 @@ def file_lines(path, chunk: int = CHUNK_BYTES) -> Iterator[str]:
     with ``surrogateescape`` (any bytes round-trip), split after ``\\n`` as the reader splits
     (after ``\\r`` in a file without any ``\\n``), read ``chunk`` bytes at a time.
     Raises :class:`InputError` if the file cannot be read."""
-    name = str(path)
-    if name == "-":
-        fh = sys.stdin.buffer
-    else:
-        try:
-            fh = open(path, "rb")
-        except OSError as exc:
-            raise InputError(name, None, exc.strerror or str(exc)) from None
-    try:
-        rest = b""
-        first = True
-        while True:
-            data = fh.read(chunk)
-            if not data:
-                break
-            data = rest + data
-            cut = data.rfind(b"\n") + 1
-            if cut == 0:
-                rest = data
-                continue
-            rest = data[cut:]
-            text = data[:cut].decode("utf-8", errors="surrogateescape")
-            first = False
-            lines = text.split("\n")
-            lines.pop()                       # empty: the text ends in \n
-            yield from [s + "\n" for s in lines]
-        if rest:
-            text = rest.decode("utf-8", errors="surrogateescape")
+    first = True
+    for data in file_byte_chunks(path, chunk):
+        text = data.decode("utf-8", errors="surrogateescape")
+        if not text.endswith("\n"):           # the last piece, without a final line end
             if first:
                 yield from split_lines(text)  # no \n at all: maybe classic Mac \r lines
             else:
                 yield text
-    finally:
-        if fh is not sys.stdin.buffer:
-            fh.close()
+            return
+        first = False
+        lines = text.split("\n")
+        lines.pop()                           # empty: the text ends in \n
+        yield from [s + "\n" for s in lines]
 
 
 def read_file(path) -> Program:

@@ -51,7 +51,7 @@ def test_jump_targets_found_in_any_case_and_in_pieces(tmp_path):
     assert sorted(jump_targets(text)) == [5, 7, 8, 20, 30, 600]
     f = tmp_path / "j.nc"
     f.write_text(text * 3)
-    assert file_jump_targets(f, chunk=16) == jump_targets(text)
+    assert file_jump_targets(f) == jump_targets(text)
     assert jump_targets("G1 X1 Y2\nM9\nM30\n") == frozenset()
 
 
