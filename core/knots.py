@@ -202,6 +202,46 @@ def equidistributed_knots(curve: NurbsCurve, n_interior: int, floor: float = 0.0
     return np.interp(np.linspace(0.0, cum[-1], n_interior + 2)[1:-1], cum, edges)
 
 
+CURVATURE_POWERS = (0.75, 0.8, 0.9)
+"""Exponents ``p`` of the curvature placements :func:`redistribute_knots` tries last
+(:func:`curvature_knots`): ``3/4`` is ``|C''''|^(1/4)`` of an arc (``|d^4C/ds^4| = k^3``), the
+larger ones lean the knots toward the tight bends and leave longer spans where the curve is
+flat, where a least-squares fit otherwise follows the points' rounding."""
+
+
+def curvature_knots(curve: NurbsCurve, n_interior: int, power: float, per_span: int = 20,
+                    floor: float = 0.05) -> np.ndarray:
+    """``n_interior`` knots on ``curve``'s domain that equidistribute ``k^power``, ``k`` the
+    curvature of ``curve`` sampled ``per_span`` times per knot span (trapezoidal integral in the
+    curve's parameter), floored at ``floor`` times its mean so that no straight stretch goes
+    without knots. Unlike :func:`equidistributed_knots`, whose fourth-derivative estimate comes
+    from third-derivative jumps at the current knots (and so inherits their irregularity), the
+    curvature is a smooth density on any smooth curve: with the chord-length parameter of the
+    fitter, ``power = 3/4`` is the arc-length rule ``|d^4C/ds^4|^(1/4) = k^(3/4)`` of a curve of
+    slowly varying curvature. Empty for ``n_interior <= 0``.
+
+    Examples
+    --------
+    >>> from nurbspost.core.lsq import interpolating_spline
+    >>> s = np.linspace(0.0, np.pi, 61)
+    >>> circle = interpolating_spline(10 * s, 10 * np.c_[np.cos(s), np.sin(s)], 3)
+    >>> k = curvature_knots(circle, 4, 0.75)   # constant curvature: equal spans
+    >>> bool(np.abs(np.diff(np.r_[0.0, k, 10 * np.pi]) - 2 * np.pi).max() < 0.05)
+    True
+    """
+    a, b = curve.domain
+    if n_interior <= 0:
+        return np.zeros(0)
+    e = np.unique(curve.knots)
+    e = e[(e >= a) & (e <= b)]
+    steps = np.arange(per_span) / per_span
+    u = np.concatenate([(e[:-1, None] + steps * np.diff(e)[:, None]).ravel(), e[-1:]])
+    q = np.maximum(curve.curvature(u), 0.0) ** power
+    q = np.maximum(q, floor * max(float(q.mean()), 1e-300))
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * np.diff(u))])
+    return np.interp(np.linspace(0.0, cum[-1], n_interior + 2)[1:-1], cum, u)
+
+
 def curvature_shape(curve: NurbsCurve, per_span: int = 20, ripple: float = 1e-3):
     """``(total variation, extrema)`` of the curvature ``k`` sampled ``per_span`` times per knot
     span: ``sum |dk|`` and the number of interior extrema of ``k`` with a hysteresis of
@@ -257,17 +297,20 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
     :data:`BETWEEN_KEEP` ``* tol`` of the points' interpolating spline between them) and does
     not trade the curvature shape for it (:func:`curvature_shape` of ``written``): no more
     curvature extrema (hysteresis 1e-3 of the max curvature) and at most ``tv_factor`` times the
-    total variation. A refit that fails is the next estimate, up to ``tries`` per placement;
-    the next count is tried while one is won.
+    total variation. A refit that fails is the next estimate, up to ``tries`` per placement.
+    When neither wins, the knots are placed by the curve's own curvature instead
+    (:func:`curvature_knots` with each of :data:`CURVATURE_POWERS`), judged the same way. The
+    next count is tried while one is won.
 
     Measured (bench/compare_methods.py --quick, 5 um, chord-error sampled at 10 um): helix
-    0.156 -> 0.134 control points per point, clothoid 0.179 -> 0.146 (FITPACK ``splprep`` tuned
-    to the same tolerance: 0.170, 0.219), ellipse 25 -> 24 control points (splprep 23); the
-    golden example and the wave cubic keep theirs. The ellipse could go to 22 within every
-    tolerance, but with 7 curvature extrema instead of the design's 3 (ripples of 0.1 % of the
-    max curvature; 3 at 1 %; splprep's 23 have 5): the shape rule stops at 24. Cost: at most
-    ``2 tries`` refits per count tried, each a least-squares solve and the checks of
-    :func:`_passes`.
+    0.156 -> 0.134 control points per point, clothoid 0.179 -> 0.139 (FITPACK ``splprep`` tuned
+    to the same tolerance: 0.170, 0.219), ellipse 25 -> 23 control points (splprep 23); the
+    golden example and the wave cubic keep theirs. On the ellipse the de Boor placements stop
+    at 24: at 23 they hold every tolerance (2.7-3.4 um) but ripple the curvature (7 extrema
+    instead of the design's 3, ripples of 0.1 % of the max curvature); ``k^0.75`` ripples too,
+    ``k^0.8`` keeps 3 extrema at 2.8 um; no placement tried holds 22. Cost: at most
+    ``2 tries + len(CURVATURE_POWERS)`` refits per count tried, each a least-squares solve and
+    the checks of :func:`_passes`.
     Returns ``(curve, knots_removed)``."""
     between = _between_reference(prob)
     tv0, extrema0 = curvature_shape(written)
@@ -280,24 +323,35 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
         if k == 0:
             break
         won = None
+
+        def judge(knots):
+            try:
+                trial = _fit_with_knots(prob, knots)
+            except SchoenbergWhitneyError:
+                return None, None
+            ok = prob.quantizer.curve(trial) if prob.quantizer else trial
+            # the cheapest test first (one evaluation); the same verdict as _passes and then it
+            if _within_between(ok, between, prob.tol) and prob.written_passes(ok, keep_tol):
+                tv, extrema = curvature_shape(ok)
+                if tv <= tv_factor * tv0 and extrema <= extrema0:
+                    return trial, ok
+            return trial, None
+
         for anchor in ((True, False) if anchors.size else (False,)):
             source = current
             for _ in range(tries):
                 knots = equidistributed_knots(source, k - 1)
-                try:
-                    trial = _fit_with_knots(prob, anchored(knots, anchors) if anchor else knots)
-                except SchoenbergWhitneyError:
+                trial, won = judge(anchored(knots, anchors) if anchor else knots)
+                if trial is None or won is not None:
                     break
-                ok = prob.quantizer.curve(trial) if prob.quantizer else trial
-                # the cheapest test first (one evaluation); the same verdict as _passes and then it
-                if _within_between(ok, between, prob.tol) and prob.written_passes(ok, keep_tol):
-                    tv, extrema = curvature_shape(ok)
-                    if tv <= tv_factor * tv0 and extrema <= extrema0:
-                        won = ok
-                        break
                 source = trial
             if won is not None:
                 break
+        if won is None:
+            for power in CURVATURE_POWERS:
+                _, won = judge(curvature_knots(current, k - 1, power))
+                if won is not None:
+                    break
         if won is None:
             break
         current, removed = won, removed + 1

@@ -58,18 +58,15 @@ def test_moved_knots_beat_removal_alone_and_keep_every_promise(name, fits, monke
     monkeypatch.setattr(core_fit, "redistribute_knots", lambda prob, written, **kw: (written, 0))
     removal = _fit(pts).pieces[0].curve
     monkeypatch.undo()
-    assert curve.n_control < removal.n_control   # clothoid 22 vs 27, helix 30 vs 35, ellipse 24 vs 25
+    assert curve.n_control < removal.n_control   # clothoid 21 vs 27, helix 30 vs 35, ellipse 23 vs 25
     tv, extrema = curvature_shape(curve)
     tv0, extrema0 = curvature_shape(removal)
     assert extrema <= extrema0 and tv <= 1.2 * tv0
 
 
-@pytest.mark.parametrize("name", [
-    "clothoid", "helix",
-    pytest.param("ellipse", marks=pytest.mark.xfail(
-        strict=True, reason="open: 24 control points against splprep's 23 (22 would ripple)"))])
+@pytest.mark.parametrize("name", ["clothoid", "helix", "ellipse"])
 def test_no_more_control_points_than_splprep(name, fits):
     _, pts, feed, fit = fits[name]
     splprep = _BENCH.METHODS["splprep"](pts, feed, _BENCH.MM)   # bisection on s, same tol
-    # clothoid 22 vs 33, helix 30 vs 38, ellipse 24 vs 23
+    # clothoid 21 vs 33, helix 30 vs 38, ellipse 23 vs 23 (24 before the curvature placement)
     assert fit.pieces[0].curve.n_control <= sum(c.n_control for _, _, c in splprep if c is not None)
