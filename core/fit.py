@@ -32,13 +32,17 @@ from dataclasses import replace
 
 import numpy as np
 
-from .features import feature_points
+from .features import DEFAULT_RESOLUTION, feature_points
+from .vertices import ROUNDING_OFFSET, noise_offset
 from .smoothing import min_radius_from_feed, preset_points, three_point_radius
 from .lsq import chord_parameters
 from .fit_problem import (CONTOUR_ALLOWANCE, ChainFit, DEGREE, FitPiece, Quantizer, _RegionProblem,
                           _fallback)
 from .knots import redistribute_knots, refine_by_median, refine_by_worst_point, remove_knots
 from .joins import _decide_runs, _pay_for_runs, g06_2_line_cost, join_curves, joinable
+
+NOISE_AWARE = True
+"""Judge bends and features at the noise the points show (:func:`.vertices.noise_offset`)."""
 
 __all__ = ["DEGREE", "CONTOUR_ALLOWANCE", "Quantizer", "FitPiece", "ChainFit", "fit_region",
            "fit_chain", "join_curves", "joinable", "g06_2_line_cost", "sharpest_of_runs",
@@ -149,8 +153,12 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
         if shift is None:
             shift = max(0.0, 0.5 * tol - (quantizer.bound(d) if quantizer else 0.0))
         moved = mask = np.zeros(m, dtype=bool)
+        # noise-aware: points that zig-zag more than their rounding explains judge their bends
+        # and features at the grid step that would explain it (noise_offset)
+        noise = noise_offset(pts) / ROUNDING_OFFSET if NOISE_AWARE else 0.0
+        feature_res = max(DEFAULT_RESOLUTION, noise)
         if r_c and shift > 0 and m >= 3:
-            resolution = quantizer.step_mm if quantizer else 0.001
+            resolution = max(quantizer.step_mm if quantizer else 0.001, noise)
             targets, moved = preset_points(pts, r_c, shift, min_sagitta=2.0 * resolution)
             # a bend is real when the wider circle (neighbours two away) is tight too; one made
             # by noise in the points vanishes there (its sagitta does not grow with the chord)
@@ -159,9 +167,10 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
             moved = moved & ~noise
             mask = sharpest_of_runs(moved, three_point_radius(pts))
             if mask.any():
-                attempts.append((targets, np.flatnonzero(mask), feature_points(targets, mask)))
+                attempts.append((targets, np.flatnonzero(mask),
+                                 feature_points(targets, mask, resolution=feature_res)))
         # without the smoothing step, when the shifted points leave too little of the tolerance
-        plain = feature_points(pts)
+        plain = feature_points(pts, resolution=feature_res)
         attempts.append((pts, none, plain))
         if len(plain) > 2:  # from the end points alone, when noise made spurious features
             attempts.append((pts, none, np.array([0, m - 1])))

@@ -273,3 +273,36 @@ def excess_turning(points, tol=None, *, sagitta_factor: float = 2.0):
         excess = np.where(implausible, theta, excess)
         unexplained = unexplained | implausible
     return excess, unexplained
+
+
+ROUNDING_OFFSET = 0.3
+"""Median of :func:`noise_offset` per unit of the rounding step on points rounded to a grid
+(measured on chord-error sampled designs rounded to 1 um: 0.20-0.29 um; exact points 0.06)."""
+
+
+def noise_offset(points) -> float:
+    """Median, over the interior vertices, of the normal offset that each vertex's excess
+    turning (:func:`excess_turning`) stands for, ``x L_a L_b / (2 (L_a + L_b))`` (the offset of
+    the vertex from the chord of its neighbours that turns its direction by ``x``): the part
+    of the points' zig-zag that no smooth curve through the neighbours explains. On a smooth
+    curve sampled at any steps it is the rounding (:data:`ROUNDING_OFFSET` times the grid
+    step); points carrying noise beyond their rounding show it here. The median ignores the
+    few real features of a region. 0 with fewer than 5 points. Repeated points are left out.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.arange(0.0, 30.0, 0.01)
+    >>> smooth = np.round(np.c_[x, 3 * np.sin(x / 5)], 3)
+    >>> noisy = smooth + np.random.default_rng(1).integers(-1, 2, smooth.shape) * 0.001
+    >>> print(f"{1e3 * noise_offset(smooth):.2f} {1e3 * noise_offset(noisy):.2f}")
+    0.13 0.63
+    """
+    p = _as_points(points)
+    p = p[np.r_[True, np.any(p[1:] != p[:-1], axis=1)]]
+    if len(p) < 5:
+        return 0.0
+    excess, _ = excess_turning(p)
+    lengths = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    la, lb = lengths[:-1], lengths[1:]
+    return float(np.median(excess * la * lb / (2.0 * (la + lb))))
