@@ -27,6 +27,9 @@ presets-R100   paper, chord, preset step forced on: ``min_radius=100`` mm. With 
 no-features    paper, chord, initial knots at the ends and preset points only (no inflections,
                no curvature maxima): what the feature step buys over plain median refinement
 chord-exact    "chord" without the output rounding (``quantizer=None``)
+chord-free     "chord" without the contour band and the never-bigger rule (``contour_tol=inf``,
+               ``allow_growth=True``): what the splprep variants below are held to, for a
+               like-for-like count on faceted programs
 centr-exact    "centripetal" without the output rounding
 scipy          ``scipy.interpolate.make_splprep`` per segment region (the same regions as
                ``fit_chain``), smoothing factor ``s`` searched by bisection on ``log s`` for the
@@ -437,7 +440,9 @@ def _scipy_region(x: np.ndarray, tol: float, quantizer: Quantizer, bow: bool,
     """Fewest-control-point ``make_splprep`` fit of one region whose rounded curve keeps every
     point within ``tol`` (and, with ``bow``, every chord within the fitter's bow allowance);
     bisection on ``log s``, keeping the best feasible fit seen (the feasible set is not
-    exactly an interval). ``None`` when even ``s = 0`` (interpolation) is infeasible."""
+    exactly an interval), stopped early once a fit with the fewest control points a cubic has
+    (4) is feasible (the short regions of faceted CAM programs). ``None`` when even ``s = 0``
+    (interpolation) is infeasible."""
     import warnings
 
     from nurbspost.core.fit_problem import _sagitta_allowance, chord_bow_excess
@@ -468,6 +473,8 @@ def _scipy_region(x: np.ndarray, tol: float, quantizer: Quantizer, bow: bool,
         return top
     lo, hi = np.log(1e-8 * s_hi), np.log(s_hi)
     for _ in range(18):
+        if best is not None and best.n_control <= 4:
+            break  # a cubic has no fewer control points: the search cannot do better
         mid = 0.5 * (lo + hi)
         c = attempt(float(np.exp(mid)))
         if c is None:
@@ -502,6 +509,7 @@ METHODS = {
     "presets-R100": paper_variant(min_radius=100.0),
     "no-features": paper_variant(no_features=True),
     "chord-exact": paper_variant(quantize=False),
+    "chord-free": paper_variant(contour_tol=np.inf, allow_growth=True),
     "centr-exact": paper_variant(parameters="centripetal", quantize=False),
     "scipy": scipy_variant(bow=False),
     "scipy+bow": scipy_variant(bow=True),

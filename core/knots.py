@@ -202,11 +202,13 @@ def equidistributed_knots(curve: NurbsCurve, n_interior: int, floor: float = 0.0
     return np.interp(np.linspace(0.0, cum[-1], n_interior + 2)[1:-1], cum, edges)
 
 
-CURVATURE_POWERS = (0.75, 0.8, 0.9)
+CURVATURE_POWERS = (0.75, 0.8)
 """Exponents ``p`` of the curvature placements :func:`redistribute_knots` tries last
-(:func:`curvature_knots`): ``3/4`` is ``|C''''|^(1/4)`` of an arc (``|d^4C/ds^4| = k^3``), the
-larger ones lean the knots toward the tight bends and leave longer spans where the curve is
-flat, where a least-squares fit otherwise follows the points' rounding."""
+(:func:`curvature_knots`): ``3/4`` is ``|C''''|^(1/4)`` of an arc (``|d^4C/ds^4| = k^3``); the
+larger one leans the knots toward the tight bends and leaves longer spans where the curve is
+flat, where a least-squares fit otherwise follows the points' rounding (the ellipse's 23
+control points need it). ``0.9`` won nowhere on bench/compare_methods.py --quick and the
+2x10^4-line raster, for another refit per region."""
 
 
 def curvature_knots(curve: NurbsCurve, n_interior: int, power: float, per_span: int = 20,
@@ -310,7 +312,8 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
     instead of the design's 3, ripples of 0.1 % of the max curvature); ``k^0.75`` ripples too,
     ``k^0.8`` keeps 3 extrema at 2.8 um; no placement tried holds 22. Cost: at most
     ``2 tries + len(CURVATURE_POWERS)`` refits per count tried, each a least-squares solve and
-    the checks of :func:`_passes`.
+    the checks of :func:`_passes` (the curvature placements only at the last count, where the
+    others failed).
     Returns ``(curve, knots_removed)``."""
     between = _between_reference(prob)
     tv0, extrema0 = curvature_shape(written)
