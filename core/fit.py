@@ -143,9 +143,11 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
                               kappa_allow=kappa_allow, contour_tol=contour_tol)
 
     none = np.zeros(0, dtype=np.int64)
-    # (targets, interpolated indices, features) to try in turn
-    attempts = []
-    if method == "paper":
+
+    def paper_attempts(noise):
+        """(targets, interpolated indices, features) to try in turn, bends and features judged
+        at a coordinate noise of ``noise`` mm (0: the grid's rounding), and their stats."""
+        attempts = []
         r_c = min_radius
         if r_c is None and feed:
             r_c = min_radius_from_feed(feed, normal_accel)
@@ -153,18 +155,15 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
         if shift is None:
             shift = max(0.0, 0.5 * tol - (quantizer.bound(d) if quantizer else 0.0))
         moved = mask = np.zeros(m, dtype=bool)
-        # noise-aware: points that zig-zag more than their rounding explains judge their bends
-        # and features at the grid step that would explain it (noise_offset)
-        noise = noise_offset(pts) / ROUNDING_OFFSET if NOISE_AWARE else 0.0
         feature_res = max(DEFAULT_RESOLUTION, noise)
         if r_c and shift > 0 and m >= 3:
             resolution = max(quantizer.step_mm if quantizer else 0.001, noise)
             targets, moved = preset_points(pts, r_c, shift, min_sagitta=2.0 * resolution)
             # a bend is real when the wider circle (neighbours two away) is tight too; one made
             # by noise in the points vanishes there (its sagitta does not grow with the chord)
-            noise = moved & ~(wide_three_point_radius(pts) < 2.0 * r_c)
-            targets[noise] = pts[noise]
-            moved = moved & ~noise
+            spurious = moved & ~(wide_three_point_radius(pts) < 2.0 * r_c)
+            targets[spurious] = pts[spurious]
+            moved = moved & ~spurious
             mask = sharpest_of_runs(moved, three_point_radius(pts))
             if mask.any():
                 attempts.append((targets, np.flatnonzero(mask),
@@ -174,36 +173,57 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
         attempts.append((pts, none, plain))
         if len(plain) > 2:  # from the end points alone, when noise made spurious features
             attempts.append((pts, none, np.array([0, m - 1])))
-        stats.update(preset_points=int(mask.sum()), moved_points=int(moved.sum()))
+        return attempts, dict(preset_points=int(mask.sum()), moved_points=int(moved.sum()))
+
+    def run(attempts, st):
+        """The first attempt that fits: ``(res, prob, written, iters)``; ``st`` gets its stats."""
+        res = prob = written = iters = None
+        for k, (targets, interpolate, features) in enumerate(attempts):
+            prob = problem(targets, interpolate, features)
+            if method == "paper":
+                res = refine_by_median(prob, features)
+                if res is not None:
+                    written, _, f_used, iters = res
+                    st.update(feature_points=int(len(features)),
+                              final_feature_points=int(len(f_used)))
+                    if prune:
+                        written, removed = remove_knots(prob, written)
+                        if removed:
+                            st["knots_removed"] = int(removed)
+                        written, moved = redistribute_knots(
+                            prob, written, anchors=prob.u[np.unique(features)[1:-1]])
+                        if moved:
+                            st["knots_redistributed"] = int(moved)
+            else:
+                res = refine_by_worst_point(prob, max(1, m // 32))
+                if res is not None:
+                    written, _, _, iters = res
+            if res is not None:
+                if k > 0 and st.get("preset_points"):  # the first attempt was the smoothed one
+                    st["smoothing_dropped"] = True
+                if k > 0 and len(features) == 2:
+                    st["features_dropped"] = True
+                break
+        return res, prob, written, iters
+
+    if method == "paper":
+        attempts, st = paper_attempts(0.0)
+        st = {**stats, **st}
+        res, prob, written, iters = run(attempts, st)
+        # noise-aware: points that zig-zag more than their rounding explains are also fitted
+        # with their bends and features judged at the grid step that would explain it
+        # (noise_offset); the fewer control points win, the grid's fit on a tie
+        noise = noise_offset(pts) / ROUNDING_OFFSET if NOISE_AWARE and m >= 5 else 0.0
+        if noise > min(DEFAULT_RESOLUTION, quantizer.step_mm if quantizer else 0.001):
+            attempts_n, st_n = paper_attempts(noise)
+            st_n = {**stats, **st_n, "noise_um": round(1e3 * noise, 3)}
+            res_n, prob_n, written_n, iters_n = run(attempts_n, st_n)
+            if res_n is not None and (res is None or written_n.n_control < written.n_control):
+                res, prob, written, iters, st = res_n, prob_n, written_n, iters_n, st_n
+                st["noise_aware"] = True
+        stats = st
     else:
-        attempts.append((pts, none, np.array([0, m - 1])))
-    res = None
-    for k, (targets, interpolate, features) in enumerate(attempts):
-        prob = problem(targets, interpolate, features)
-        if method == "paper":
-            res = refine_by_median(prob, features)
-            if res is not None:
-                written, _, f_used, iters = res
-                stats.update(feature_points=int(len(features)),
-                             final_feature_points=int(len(f_used)))
-                if prune:
-                    written, removed = remove_knots(prob, written)
-                    if removed:
-                        stats["knots_removed"] = int(removed)
-                    written, moved = redistribute_knots(
-                        prob, written, anchors=prob.u[np.unique(features)[1:-1]])
-                    if moved:
-                        stats["knots_redistributed"] = int(moved)
-        else:
-            res = refine_by_worst_point(prob, max(1, m // 32))
-            if res is not None:
-                written, _, _, iters = res
-        if res is not None:
-            if k > 0 and stats.get("preset_points"):  # the first attempt was the smoothed one
-                stats["smoothing_dropped"] = True
-            if k > 0 and len(features) == 2:
-                stats["features_dropped"] = True
-            break
+        res, prob, written, iters = run([(pts, none, np.array([0, m - 1]))], stats)
     u = prob.u
     if res is None:
         fb = _fallback(prob)  # interpolation: no tangent constraint
