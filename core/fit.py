@@ -42,7 +42,15 @@ from .knots import redistribute_knots, refine_by_median, refine_by_worst_point, 
 from .joins import _decide_runs, _pay_for_runs, g06_2_line_cost, join_curves, joinable
 
 NOISE_AWARE = True
-"""Judge bends and features at the noise the points show (:func:`.vertices.noise_offset`)."""
+"""Fit regions whose points zig-zag beyond their rounding a second time, bends and features
+judged at the noise the points show (:func:`.vertices.noise_offset`); the fewer control points
+win (:func:`fit_region`)."""
+NOISE_MIN_POINTS = 50
+"""... regions of at least this many points: noise makes the knots of densely sampled regions
+(qa's dense_noise: 0.01 mm steps, 1000-point regions); short regions have few features anyway,
+and on faceted programs (camotics flower_mold, regions of at most 38 points, a high
+:func:`.vertices.noise_offset` from the facets) the second fit cost 37 % more CPU for the same
+bytes."""
 
 __all__ = ["DEGREE", "CONTOUR_ALLOWANCE", "Quantizer", "FitPiece", "ChainFit", "fit_region",
            "fit_chain", "join_curves", "joinable", "g06_2_line_cost", "sharpest_of_runs",
@@ -213,7 +221,7 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
         # noise-aware: points that zig-zag more than their rounding explains are also fitted
         # with their bends and features judged at the grid step that would explain it
         # (noise_offset); the fewer control points win, the grid's fit on a tie
-        noise = noise_offset(pts) / ROUNDING_OFFSET if NOISE_AWARE and m >= 5 else 0.0
+        noise = noise_offset(pts) / ROUNDING_OFFSET if NOISE_AWARE and m >= NOISE_MIN_POINTS else 0.0
         if noise > min(DEFAULT_RESOLUTION, quantizer.step_mm if quantizer else 0.001):
             attempts_n, st_n = paper_attempts(noise)
             st_n = {**stats, **st_n, "noise_um": round(1e3 * noise, 3)}
