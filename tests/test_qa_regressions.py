@@ -1,4 +1,4 @@
-"""QA regression tests (session 3): bugs found by the independent checker (qa) and fixed by
+"""QA regression tests (sessions 3 and 4): bugs found by the independent checker (qa) and fixed by
 their owners. Each test reads the written text itself (no nurbspost reader), so a bug shared
 by writer and reader cannot hide."""
 
@@ -170,3 +170,112 @@ def test_every_curve_starts_where_the_tool_is(seed):
     n, bad = _g062_start_mismatches(out)
     assert n >= 1 and report["nurbs_curves"] == n
     assert bad == 0
+
+
+# ---- session 4: what the program cannot see (qa FINDINGS 1, 2, 4, 3) -------------------------
+
+def _arc_lines(n0, n1, r=20.0, steps=200, prefix="G1 "):
+    return [f"{prefix}X{r * np.cos(i / steps * np.pi / 2):.3f} Y{r * np.sin(i / steps * np.pi / 2):.3f}"
+            for i in range(n0, n1)]
+
+
+def _incremental_semicircle(n=120, r=10.0):
+    pts = np.round([(r * np.cos(i / n * np.pi), r * np.sin(i / n * np.pi)) for i in range(n + 1)], 3)
+    return [f"X{d[0]:.3f} Y{d[1]:.3f}" for d in np.diff(pts, axis=0)]
+
+
+def _run_xyz(text, start=(0.0, 0.0, 0.0), block_delete=False, call_moves=(0.0, 0.0, 0.0)):
+    """Simulate the XYZ end points of a program (G90/G91, G0/G1, G06.2 with K blocks, M98
+    calls that move the tool by ``call_moves``, '/' lines skipped when ``block_delete``).
+    Returns (end position, [(line, first control point, position) of every G06.2])."""
+    pos = np.array(start, float)
+    inc = False
+    in_curve = False
+    starts = []
+    for raw in text.splitlines():
+        line = raw.strip()
+        if block_delete and line.startswith("/"):
+            continue
+        code = re.sub(r"\([^)]*\)", "", line).upper().lstrip("/")
+        words = WORD.findall(code.replace(" ", ""))
+        d = {k: float(v) for k, v in words}
+        gs = [float(v) for k, v in words if k == "G"]
+        if in_curve and words and words[0][0] == "K" and not gs:
+            for i, a in enumerate("XYZ"):
+                if a in d:
+                    pos[i] = d[a]
+            continue
+        in_curve = False
+        if 90.0 in gs:
+            inc = False
+        if 91.0 in gs:
+            inc = True
+        if "M" in d and d["M"] == 98:
+            pos = pos + np.asarray(call_moves, float)
+            continue
+        if any(abs(g - 6.2) < 1e-9 for g in gs):
+            cp = pos.copy()
+            for i, a in enumerate("XYZ"):
+                if a in d:
+                    cp[i] = d[a]
+            starts.append((raw, cp, pos.copy()))
+            in_curve = True
+            continue
+        for i, a in enumerate("XYZ"):
+            if a in d:
+                pos[i] = pos[i] + d[a] if inc else d[a]
+    return pos, starts
+
+
+def _assert_same_motion(text, out, **scenario):
+    end_in, _ = _run_xyz(text, **scenario)
+    end_out, starts = _run_xyz(out, **scenario)
+    for raw, cp, pos in starts:
+        assert np.allclose(cp, pos, atol=1e-6), f"{scenario}: {raw!r} starts at {cp}, the tool is at {pos}"
+    assert np.allclose(end_in, end_out, atol=2e-3), f"{scenario}: ends at {end_out}, the input at {end_in}"
+
+
+def test_a_curve_after_block_deleted_moves_starts_where_the_tool_is():
+    """01:09 qa FINDING 1: after '/G1 ...' lines the next curve started at the /-line's end,
+    right only with the block-delete switch off (on: Fanuc PS5117 or a jump)."""
+    text = "\n".join(["G21 G90 G94", "G0 X20. Y0. Z1.", "G1 Z0 F300"] + _arc_lines(1, 60)
+                     + ["/" + s for s in _arc_lines(60, 70)] + _arc_lines(70, 200, prefix="") + ["M30", ""])
+    out, report = fit_text(text, tol=0.005)
+    assert report["nurbs_curves"] >= 2 and out.count("G06.2") == report["nurbs_curves"]
+    for block_delete in (False, True):
+        _assert_same_motion(text, out, block_delete=block_delete)
+
+
+def test_a_g91_chain_from_an_unknown_start_is_not_made_absolute():
+    """01:16 qa FINDING 2: a program (or subprogram file) that starts in G91 from wherever the
+    machine is had its chain written as G90 + G06.2 from an assumed origin."""
+    text = "\n".join(["%", "O2000 (SUB)", "G21 G91 G94 G17", "G1 F300"] + _incremental_semicircle()
+                     + ["G90", "M99", "%", ""])
+    out, _ = fit_text(text, tol=0.005)
+    for start in ((0.0, 0.0, 0.0), (5.0, 7.0, 3.0)):
+        _assert_same_motion(text, out, start=start)
+
+
+def test_a_chain_after_a_subprogram_call_keeps_its_first_move():
+    """01:25 qa FINDING 4: after M98 the position is unknown, but the next chain's curve
+    started at the position before the call."""
+    text = "\n".join(["%", "O1000", "G21 G90 G94 G17", "G0 X10. Y0. Z1.", "G1 Z-1. F200", "M98 P2000"]
+                     + [f"G1 X{10 * np.cos(i / 100 * np.pi):.3f} Y{10 * np.sin(i / 100 * np.pi):.3f}"
+                        for i in range(1, 101)] + ["M30", "%", ""])
+    out, report = fit_text(text, tol=0.005)
+    assert report["nurbs_curves"] >= 1
+    for call_moves in ((0.0, 0.0, 0.0), (3.0, -2.0, 1.0)):
+        _assert_same_motion(text, out, call_moves=call_moves)
+
+
+def test_a_goto_target_inside_a_chain_is_kept():
+    """01:16 qa FINDING 3: 'GOTO 600' jumped to N600 inside a chain that was fitted away."""
+    lines = ["G21 G90 G94 G17", "G0 X10. Y0. Z1.", "G1 Z-1. F300"]
+    lines += [f"N{100 + 10 * i} G1 X{10 * np.cos(i / 100 * np.pi):.3f} Y{10 * np.sin(i / 100 * np.pi):.3f}"
+              for i in range(1, 101)]
+    lines[10:10] = ["GOTO 600"]
+    text = "\n".join(lines + ["M30", ""])
+    out, _ = fit_text(text, tol=0.005)
+    target = [ln for ln in lines if ln.startswith("N600 ")]
+    assert len(target) == 1
+    assert [ln for ln in out.splitlines() if ln.startswith("N600 ")] == target
