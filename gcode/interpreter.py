@@ -17,9 +17,11 @@ from .modal import (_ARC_LETTERS, _AXIS_CONSUMING, _BASIC, _CYCLES, _FAST_MODES,
                     _OTHER_MOTION, _PROGRAM_END, _TRANSFORM_ON, MM_PER_INCH)
 from .model import Block, ModalState, _frozen6
 from .motion import MotionMixin
-from .nurbs_read import CURVE_READERS
+from .nurbs_read import CURVE_READERS, G062Curve
 from .flow import (CALL_G, CALL_M, MACRO_MODAL_OFF, MACRO_MODAL_ON, is_target,
                    moves_unanchored, unanchor_after)
+
+_CURVE_PARAMS = frozenset("KRN")
 from .tokens import (_AXIS, _FAST_TOKEN, _G, _G_CANON, _LETTER_INFO, _LETTERS, _MESSAGE_M,
                      _PARAM, _canon, _careful_tokens, _Tokens, _words_of)
 
@@ -261,6 +263,20 @@ class _Interpreter(MotionMixin):
                         bad = None          # G2 I5 (full circle without axis words)
                 elif mode is None:
                     bad = None              # axis words without a motion mode: the error
+            c = self.curve
+            if (c is not None and bad is False and type(c) is G062Curve and comments is None
+                    and gcodes is None and mcodes is None
+                    and (params is None or (_CURVE_PARAMS.issuperset(params)
+                                            and not (targets and is_target(params, targets))))):
+                # a G06.2 control point or closing knot: only K X Y Z A B C R N words
+                blk, cur, known = c.read(self, idx, line_no, text_i, None, (), state.copy(),
+                                         params or {}, axes or {}, cur, known)
+                yield blk
+                if blk.state.position is not pos:
+                    pos = blk.state.position
+                    xyz = pos[:3]
+                state = blk.state
+                continue
             if (bad is not False or mcodes is not None or state.motion not in FAST_MODES
                     or (gcodes is not None and (len(gcodes) != 1 or gcodes[0] not in FAST_MODES))
                     or undecided or (params is not None and (

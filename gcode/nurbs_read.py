@@ -119,8 +119,15 @@ class G062Curve:
             raise err(line_no, f"{what} inside a G06.2 NURBS curve (expected K X Y Z R; "
                                f"curve started at line {c.line_no}, {len(c.points)} control "
                                f"points, {c.closing} of {c.order} closing knots)")
-        params = tk.params or {}
-        axes = tk.axes or {}
+        return self.read(it, idx, line_no, text_i, words, comments, ns, tk.params or {},
+                         tk.axes or {}, cur, known)
+
+    def read(self, it, idx, line_no, text_i, words, comments, ns, params, axes, cur, known):
+        """:meth:`block` once its words are known to be K X Y Z A B C R N only (the
+        interpreter calls it directly for such lines, ``words`` None: built lazily)."""
+        c = self
+        err = it.error
+        pos = ns.position
         if "K" not in params:
             raise err(line_no, "G06.2 control point without a knot K")
         if not axes and "R" not in params:

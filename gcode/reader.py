@@ -98,6 +98,11 @@ Speed and memory
     program is read (the blocks hold no cycles). 120k-180k lines/s on the corpus.
     :func:`read_blocks` yields the blocks one by one from any iterable of lines (such as
     :func:`file_lines`), so a program need never be in memory as a whole.
+    :func:`read_items` (text chunks, :func:`file_chunks`) reads runs of plain G1 lines as
+    arrays (:mod:`.runs`: one :class:`~nurbspost.gcode.runs.MoveRun` per run, no Block per
+    line) and everything else as above: about 1 s CPU per 10^6 raster lines, 3x a bare
+    ``re.findall`` of the words, against 4 s for :func:`read_blocks`; ``fit`` and ``verify``
+    read with it.
 
 Errors
     Malformed numbers (``X1.2.3``, ``X-``), a letter without a number (outside the lenient

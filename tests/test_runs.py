@@ -310,3 +310,42 @@ def test_span_steps_are_linspaces():
         ref = np.concatenate([np.linspace(t[i], t[i + 1], need[i] + 1)[:-1]
                               for i in range(len(need))])
         assert np.array_equal(ref, _span_steps(t, need))      # the same floats, not close
+
+
+def test_g06_2_lines_read_like_the_general_path(monkeypatch):
+    """Curve lines with only K X Y Z A B C R N words take the lean path into the curve reader;
+    the same blocks, words, curves and errors as through the general (careful) path."""
+    from nurbspost.gcode import interpreter
+
+    body = ("G90 G0 X0 Y0 Z0\nG06.2 P4 K0. X0. Y0. Z0. F1500.\nK0. X1. Y.5\nk0 x2.5 y1 r0.8\n"
+            "N10 K0 X 4 Y 1.5 Z-.1\nK1.5X5Y2\nK3 X6 Y2.2 A5\nK3\nK3\nK3\nK3\nG01 X7 Y2\n")
+    variants = [body, body.replace("K1.5X5Y2", "K1.5 X5 Y2 (c)"),
+                body.replace("K3 X6", "K3 K4 X6"), body.replace("K1.5X5Y2", "K1.5 X5 R-1"),
+                body.replace("K1.5X5Y2", "K0.5 X5"), body.replace("K3\nK3\nK3\nK3\n", "K3\nK3\n"),
+                body.replace("k0 x2.5", "k0 g1 x2.5"), body.replace("N10 K0", "N10")]
+
+    def read(text):
+        got = []
+        try:
+            for b in read_blocks(split_lines(text), "c.nc"):
+                got.append(b)
+        except InputError as exc:
+            return got, str(exc)
+        return got, None
+
+    errors = 0
+    for text in variants:
+        fast = read(text)
+        monkeypatch.setattr(interpreter, "_CURVE_PARAMS", frozenset())   # all: general path
+        slow = read(text)
+        monkeypatch.undo()
+        assert fast[1] == slow[1]
+        errors += fast[1] is not None
+        assert len(fast[0]) == len(slow[0])
+        for a, b in zip(slow[0], fast[0]):
+            assert _diff(a, b) is None, (a.line_no, _diff(a, b))
+            if a.element is not None and hasattr(a.element, "knots"):
+                assert np.array_equal(a.element.knots, b.element.knots)
+                assert np.array_equal(a.element.control_points, b.element.control_points)
+                assert np.array_equal(a.element.weights, b.element.weights)
+    assert errors >= 4          # repeated K, negative weight, knots decreasing, no K, ...
