@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import sweep_kernels as _kernels
 from .distance import Segments, chord_deviation, segment_distances
 from .sampled import JOIN_MM, SAG_MM, PathBuilder, SampledPath  # noqa: F401  (public here too)
 
@@ -197,7 +198,10 @@ def point_deviation(points, s_points, path: SampledPath, s_from, s_path, anchors
         return d
 
     j0 = _map(s_from, anchors_from, anchors_path, s_path, s_points)
-    d, j = _band_min(cost, j0, nc)
+    if _kernels.ENABLED:         # the same floats, compiled (core/sweep_kernels.py)
+        d, j = _kernels.band_min(points, path, j0, BAND, MAX_STEPS, True)
+    else:
+        d, j = _band_min(cost, j0, nc)
     far = np.flatnonzero(d > limit)
     if far.size:
         ub, jg = _global_nearest(points[far], path)
@@ -279,6 +283,8 @@ def _local_nearest(points, ref: SampledPath, center):
         d[bad[q]] = np.inf
         return d
 
+    if _kernels.ENABLED:
+        return _kernels.band_min(points, ref, center, BAND, MAX_STEPS, False)
     return _band_min(cost, center, len(ref) - 1)
 
 

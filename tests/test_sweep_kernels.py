@@ -1,0 +1,59 @@
+"""The compiled band search of the sweep (core/sweep_kernels.py) gives the numpy code's floats."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nurbspost.core import sweep as sw
+from nurbspost.core import sweep_kernels as kern
+from nurbspost.core.sampled import SampledPath
+
+pytestmark = pytest.mark.skipif(not kern.ENABLED, reason="numba not installed")
+
+
+def _path(rng, n):
+    t = np.cumsum(rng.uniform(0.01, 0.3, n))
+    verts = np.column_stack([t, np.sin(t) + rng.normal(0, 0.01, n), 0.1 * np.cos(3 * t)])
+    valid = rng.random(n - 1) > 0.03                 # some gaps between elements
+    sag = np.where(rng.random(n - 1) < 0.5, 0.0, rng.uniform(0, 2e-4, n - 1))
+    z = np.zeros(n - 1)
+    return SampledPath(verts, valid, sag, np.full(n - 1, -1), z, z + 1, np.ones(n, bool), [])
+
+
+def _both(monkeypatch, f):
+    monkeypatch.setattr(kern, "ENABLED", True)
+    a = f()
+    monkeypatch.setattr(kern, "ENABLED", False)
+    b = f()
+    return a, b
+
+
+def test_band_search_is_the_numpy_codes(monkeypatch):
+    rng = np.random.default_rng(5)
+    moved = 0
+    for _ in range(6):
+        path = _path(rng, int(rng.integers(50, 400)))
+        m = 300
+        k = rng.integers(0, len(path) - 1, m)
+        pts = path.verts[k] + rng.normal(0, 0.05, (m, 3))
+        # start the bands off their chord, sometimes far: the band has to move along
+        j0 = np.clip(k + rng.integers(-40, 40, m), 0, len(path) - 2)
+        (da, ja), (db, jb) = _both(monkeypatch, lambda: sw._local_nearest(pts, path, j0))
+        assert np.array_equal(da, db) and np.array_equal(ja, jb)
+        moved += int(np.count_nonzero(np.abs(ja - j0) > sw.BAND))
+        s = path.cum_length
+        anchors = np.array([0, len(path) - 1])
+        (pa, na), (pb, nb) = _both(monkeypatch, lambda: sw.point_deviation(
+            pts, s[k], path, s, s, anchors, anchors, 0.02))
+        assert np.array_equal(pa, pb) and na == nb
+    assert moved > 100
+
+
+def test_sweep_figures_are_the_same_floats(monkeypatch):
+    rng = np.random.default_rng(8)
+    a, b = _path(rng, 600), _path(rng, 600)
+    b = SampledPath(a.verts + rng.normal(0, 0.002, a.verts.shape), b.valid, b.sag, b.owner,
+                    b.u0, b.u1, b.node, [])
+    r1, r2 = _both(monkeypatch, lambda: sw.sweep_check(a, b, 0.005, 0.015))
+    assert r1 == r2
