@@ -9,7 +9,8 @@ same order: :func:`~nurbspost.core.distance.segment_distances` (``einsum`` sums 
 products as ``(x0 y0 + x2 y2) + x1 y1``, ``norm`` as ``(x0^2 + x1^2) + x2^2``), ``clip``,
 ``minimum``, the first least value as ``argmin``; no fast-math. So the figures are the same
 floats with and without numba (``tests/test_sweep_kernels.py`` compares both bit for bit).
-numba is optional (:mod:`nurbspost.core.kernels`: ``ENABLED``, ``NURBSPOST_JIT=0``).
+numba is optional (:mod:`nurbspost.core.kernels`: ``ENABLED``, ``NURBSPOST_JIT=0``); it is
+imported and the kernels compiled (or loaded from numba's cache) at the first call.
 """
 
 from __future__ import annotations
@@ -18,12 +19,27 @@ import math
 
 import numpy as np
 
-from .kernels import ENABLED, _jit
+from .kernels import ENABLED
 
 __all__ = ["ENABLED", "band_min"]
 
+_built = False
 
-@_jit
+
+def _build() -> None:
+    """Replace the kernels of this module by numba dispatchers (once)."""
+    global _built, ENABLED, _chord_cost, _band_min_kernel
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - kernels.ENABLED saw it, the import failed
+        ENABLED = False
+        return
+    opts = dict(cache=True, nogil=True, error_model="numpy")
+    _chord_cost = numba.njit(inline="always", **opts)(_chord_cost)
+    _band_min_kernel = numba.njit(**opts)(_band_min_kernel)
+    _built = True
+
+
 def _chord_cost(px, py, pz, verts, valid, sag, j, vertex_exact):
     ax, ay, az = verts[j, 0], verts[j, 1], verts[j, 2]
     bx, by, bz = verts[j + 1, 0], verts[j + 1, 1], verts[j + 1, 2]
@@ -47,7 +63,6 @@ def _chord_cost(px, py, pz, verts, valid, sag, j, vertex_exact):
     return d
 
 
-@_jit
 def _band_min_kernel(points, verts, valid, sag, j0, band, steps, vertex_exact, best, arg):
     n_chords = verts.shape[0] - 1
     width = 2 * band + 1
@@ -87,6 +102,8 @@ def band_min(points, path, j0, band: int, steps: int, vertex_exact: bool):
     """``(value, chord)`` of :func:`nurbspost.core.sweep._band_min` for the cost of
     ``point_deviation`` (``vertex_exact``: a chord's ends count with their exact distance) or
     of ``_local_nearest``, compiled (call only when :data:`ENABLED`)."""
+    if not _built:
+        _build()
     m = len(points)
     best = np.empty(m)
     arg = np.empty(m, dtype=np.int64)
