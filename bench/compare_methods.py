@@ -40,6 +40,7 @@ scipy+bow      the same, also requiring what ``fit_chain`` requires between poin
 splprep        FITPACK's classic ``scipy.interpolate.splprep`` (its own knot placement for
                ``s``), tuned the same way (bisection on ``s`` for the fewest control points
                whose rounded curve keeps every point within ``tol``), same regions
+splprep+bow    the same with the bow rule of "scipy+bow"
 =============  ===================================================================================
 
 ``--proposals`` adds two other readings of "centripetal", with ``core.lsq.chord_parameters``
@@ -514,6 +515,7 @@ METHODS = {
     "scipy": scipy_variant(bow=False),
     "scipy+bow": scipy_variant(bow=True),
     "splprep": scipy_variant(bow=False, prep=_fitpack_splprep),
+    "splprep+bow": scipy_variant(bow=True, prep=_fitpack_splprep),
 }
 
 
