@@ -204,22 +204,26 @@ def point_deviation(points, s_points, path: SampledPath, s_from, s_path, anchors
         d, j = _band_min(cost, j0, nc)
     far = np.flatnonzero(d > limit)
     if far.size:
-        ub, jg = _global_nearest(points[far], path)
+        ub, jg = _global_nearest(points[far], path, d[far])
         better = ub < d[far]
         d[far[better]], j[far[better]] = ub[better], jg[better]
     d = _refine(points, path, d, j)
     return d, int(far.size)
 
 
-GLOBAL_CHUNK = 1 << 17
-"""Vertices of the path per nearest-segment structure of the global check (bounds its memory)."""
+GLOBAL_CHUNK = 1 << 14
+"""Vertices of the path per nearest-segment structure of the global check (bounds its memory;
+parts that cannot hold a nearer chord are not built)."""
 
 
-def _global_nearest(pts, path: SampledPath):
+def _global_nearest(pts, path: SampledPath, bound=None):
     """``(distance + sag, chord)`` of each point to the nearest chord of the *whole* path:
     :meth:`~nurbspost.core.distance.Segments.nearest` on consecutive parts of the path of
     :data:`GLOBAL_CHUNK` vertices, the least over the parts (exact: the nearest chord of the
-    whole path is the nearest of its part)."""
+    whole path is the nearest of its part). ``bound`` (per point, optional): what the caller
+    has already; a part whose bounding box is farther than that from every point is skipped
+    (it cannot give a smaller figure: its chords lie in the box), so the figures below
+    ``bound`` are those of all parts."""
     n = len(path)
     best = np.full(len(pts), np.inf)
     arg = np.zeros(len(pts), dtype=np.int64)
@@ -229,6 +233,11 @@ def _global_nearest(pts, path: SampledPath):
         if not valid.any():
             continue
         verts = path.verts[lo:hi + 1]
+        if bound is not None:
+            gap = np.maximum(np.maximum(verts.min(axis=0) - pts, pts - verts.max(axis=0)), 0.0)
+            near = np.sqrt(np.einsum("ij,ij->i", gap, gap)) - 1e-9 <= bound
+            if not near.any():
+                continue
         polys = [p for p in np.split(verts, np.flatnonzero(~valid) + 1) if len(p) >= 2]
         dg, kg = Segments(polys).nearest(pts)
         vidx = lo + np.flatnonzero(valid)
