@@ -279,3 +279,15 @@ def test_a_goto_target_inside_a_chain_is_kept():
     target = [ln for ln in lines if ln.startswith("N600 ")]
     assert len(target) == 1
     assert [ln for ln in out.splitlines() if ln.startswith("N600 ")] == target
+
+
+def test_a_g91_chain_after_a_tool_change_is_not_made_absolute():
+    """01:36 qa (FINDING 4 note; fixed in 1c95e97): M6 runs the control's tool-change macro,
+    which moves Z (often XY) to the change position, but a G91 chain after 'T2 M6' was written
+    as G90 + G06.2 from the position before the change."""
+    text = "\n".join(["G21 G90 G94 G17", "G0 X10. Y10. Z1.", "T2 M6", "G91 G1 F200"]
+                     + _incremental_semicircle() + ["G90", "M30", ""])
+    out, _ = fit_text(text, tol=0.005)
+    for moves in ((0.0, 0.0, 0.0), (0.0, 0.0, 50.0), (-3.0, 4.0, 50.0)):
+        _assert_same_motion(text.replace("T2 M6", "T2 M98 (tool change macro)"),
+                            out.replace("T2 M6", "T2 M98 (tool change macro)"), call_moves=moves)
