@@ -163,24 +163,43 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
     report file has it as the list it always had). Errors as :func:`fit_program`. A program with a G01
     move with rotary words (a tool chain) is read again as a whole and fitted by
     :func:`fit_program_whole`. ``jobs`` processes fit the chains (:mod:`.pool`; the same
-    bytes for any number).
+    bytes for any number). Standard input is first copied to a temporary file (deleted after),
+    so it streams too.
     """
+    t0 = time.perf_counter()
+    spool = _spool_stdin() if input == "-" else None    # stdin may have to be read twice
+    src = spool or input
+    try:
+        return _fit_path(src, input, output, options, report, on_progress, phases, window,
+                         jobs, t0)
+    finally:
+        if spool:
+            import os
+
+            os.unlink(spool)
+
+
+def _spool_stdin() -> str:
+    """Standard input copied to a temporary file, 4 MB at a time; returns its path."""
+    import shutil
+    import sys
+    import tempfile
+
+    with tempfile.NamedTemporaryFile(prefix="nurbspost-stdin-", suffix=".nc",
+                                     delete=False) as fh:
+        shutil.copyfileobj(sys.stdin.buffer, fh, 1 << 22)
+        return fh.name
+
+
+def _fit_path(src, input, output, options, report, on_progress, phases, window, jobs, t0):
+    """:func:`fit_path` reading the file ``src`` (``input`` names it in messages)."""
     from ..gcode.flow import file_jump_targets
     from ..gcode.reader import file_chunks, read_items
     from .io import atomic_output, read_text, write_atomic
-
-    t0 = time.perf_counter()
-    if input == "-":
-        # stdin cannot be read twice (see below): read the program whole
-        run = fit_program(read_program(read_text(input), input), options, on_progress)
-        write_atomic(output, [run.text])
-        if report:
-            write_atomic(report, [run.report_json()])
-        return run.report
     from .regions import RegionLog, report_chunks
 
     # runs of plain G1 lines as arrays; the lines jumps name stay as written
-    blocks = read_items(file_chunks(input), input, file_jump_targets(input))
+    blocks = read_items(file_chunks(src), input, file_jump_targets(src))
     kw = {} if window is None else {"window": window}
     try:
         with atomic_output(output) as write:
@@ -188,7 +207,7 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
                              phases=phases, units=lambda: blocks.units, whole_on_rotary=True,
                              jobs=jobs, regions=RegionLog(), **kw)
     except NeedsWholeProgram:
-        run = fit_program(read_program(read_text(input), input), options, on_progress)
+        run = fit_program(read_program(read_text(src), input), options, on_progress)
         write_atomic(output, [run.text])
         if report:
             write_atomic(report, [run.report_json()])

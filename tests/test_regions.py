@@ -47,3 +47,29 @@ def test_fit_path_report_file_is_the_dumped_report(tmp_path):
     mem = fit_program(read_program(text, str(src)), FitOptions(tol=0.005)).report
     untimed = lambda rs: [{k: v for k, v in r.items() if not k.endswith("_us")} for r in rs]  # noqa: E731
     assert untimed(json.loads(written)["regions"]) == untimed(mem["regions"])
+
+
+def test_stdin_is_streamed_through_a_spool_file(tmp_path, monkeypatch):
+    """fit_path("-") copies stdin to a temporary file and streams it (no whole-program read):
+    the same bytes as from the file, messages name "-", and the copy is deleted."""
+    import io
+    import os
+    import sys
+
+    import nurbspost.pipeline.fit as pfit
+
+    text = _program(n_pass=2, long_n=150)
+    src = tmp_path / "p.nc"
+    src.write_text(text)
+    from_file = tmp_path / "a.nc"
+    fit_path(str(src), str(from_file), FitOptions(tol=0.005))
+    spools = []
+    real = pfit._spool_stdin
+    monkeypatch.setattr(pfit, "_spool_stdin", lambda: spools.append(real()) or spools[-1])
+    monkeypatch.setattr(pfit, "read_program", lambda *a, **k: (_ for _ in ()).throw(
+        AssertionError("read whole")))
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(text.encode())))
+    rep = fit_path("-", str(tmp_path / "b.nc"), FitOptions(tol=0.005))
+    assert (tmp_path / "b.nc").read_bytes() == from_file.read_bytes()
+    assert rep["input"] == "-" and rep["nurbs_curves"] >= 2
+    assert len(spools) == 1 and not os.path.exists(spools[0])
