@@ -6,11 +6,12 @@ Per file: lines/s and peak RSS per phase (read, fit, check, write) of the stream
 bare Python regex tokenisation of the same file measured in the same run (``re.findall`` of the
 words of every line); the ratios to it are printed.
 
-    python bench/bench_fit.py FILES... [--tol 0.005] [--verify] [--jobs N]
+    python bench/bench_fit.py FILES... [--tol 0.005] [--verify] [--jobs N] [--format bspline]
     python bench/bench_fit.py --scale 1e5 1e6 [--dir /tmp] [--verify]   # makes the raster
     python bench/bench_fit.py --verify-only ORIGINAL FITTED [--global]   # verify a pair
 
-``--jobs N`` fits with N processes (:mod:`nurbspost.pipeline.pool`); the CPU time of this
+``--format`` picks the output dialect (``g06.2``, ``g5``, ``g5.2``, ``bspline``: all streamed;
+the raster is XZ, so G5 and G5.2, XY only, keep it G01). ``--jobs N`` fits with N processes (:mod:`nurbspost.pipeline.pool`); the CPU time of this
 process and of its children is printed too (wall time on a shared machine says little).
 
 ``--scale N`` writes an N-line synthetic XZ raster (passes of 2000 points 0.05 mm apart along
@@ -221,12 +222,14 @@ def main(argv=None) -> int:
     ap.add_argument("--method", default="paper", choices=["paper", "lsq"])
     ap.add_argument("--verify", action="store_true", help="also time verify of the pair")
     ap.add_argument("--jobs", type=int, default=1, help="processes fitting chains")
+    ap.add_argument("--format", default="g06.2", choices=["g06.2", "g5", "g5.2", "bspline"],
+                    help="output dialect")
     ap.add_argument("--verify-only", nargs=2, type=Path, metavar=("ORIGINAL", "FITTED"),
                     help="only time verify of an existing pair (and the tokenisation)")
     ap.add_argument("--global", dest="global_check", action="store_true",
                     help="with --verify-only: also time the old global check")
     args = ap.parse_args(argv)
-    options = FitOptions(tol=args.tol, method=args.method)
+    options = FitOptions(tol=args.tol, method=args.method, format=args.format)
     args.dir.mkdir(parents=True, exist_ok=True)
     if args.verify_only:
         verify_pair(*args.verify_only, options.tol, args.global_check)
