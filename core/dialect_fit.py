@@ -30,9 +30,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from .fit import ChainFit, FitPiece, Quantizer
+from .fit import ChainFit, Quantizer
 from .lcnc import executed_path
-from .uniform import executed_deviation, uniform_refit
+from .uniform import uniform_refit
 
 __all__ = ["FORMATS", "plan_chain", "dialect_counts", "g5_executed_paths", "bspline_writable", "BSPLINE_MAX_WEIGHT"]
 

@@ -50,7 +50,7 @@ import numpy as np
 
 from .curve import NurbsCurve
 from .fit import ChainFit, FitPiece, Quantizer, fit_chain
-from .segment import estimate_chord_tolerance, split_regions
+from .segment import split_regions
 
 ROTARY_AXES = "ABC"
 WRAP_STEP_DEG = 180.0

@@ -12,8 +12,6 @@ import json
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from ..core.distance import Segments, path_polylines, points_to_polylines, polyline_deviation
 from ..core.errors import FitCheckError, InputError
 from ..core.fit import Quantizer
