@@ -92,6 +92,13 @@ def is_target(params, targets) -> bool:
     return n is not None and n == int(n) and int(n) in targets
 
 
+def is_call(gcodes, mcodes, params) -> bool:
+    """Whether a block calls or returns from a subprogram or macro, or starts a program
+    (``O`` number): every axis is unanchored after it."""
+    return bool(CALL_G.intersection(gcodes) or "O" in params
+                or (mcodes and not CALL_M.isdisjoint(mcodes)))
+
+
 def moves_unanchored(relative, cur, new) -> bool:
     """Whether a move from ``cur`` to ``new`` changes an axis of ``relative`` (an axis unknown
     at both ends, NaN, does not count: it is not moved by the block)."""
@@ -110,8 +117,7 @@ def unanchor_after(it, tk, gcodes, params, cur, new, state, f_word) -> None:
     (its own F and G words decide theirs)."""
     undecided = it.undecided
     everything = range(6)
-    if (CALL_G.intersection(gcodes) or "O" in params        # a call, a program start
-            or (tk.mcodes and not CALL_M.isdisjoint(tk.mcodes))):
+    if is_call(gcodes, tk.mcodes, params):
         it.relative.update(everything)
         return
     if tk.block_delete:

@@ -6,7 +6,7 @@ not take (moved here unchanged to keep one idea per file)."""
 from __future__ import annotations
 
 from .elements import _line
-from .flow import (CALL_G, CALL_M, MACRO_MODAL_OFF, MACRO_MODAL_ON, is_target, moves_unanchored,
+from .flow import (MACRO_MODAL_OFF, MACRO_MODAL_ON, is_call, is_target, moves_unanchored,
                    unanchor_after)
 from .modal import (_ARC_LETTERS, _AXIS_CONSUMING, _BASIC, _CYCLES, _GROUP, _NAN, _OTHER_MOTION,
                     _PROGRAM_END, _TRANSFORM_ON)
@@ -242,8 +242,7 @@ class GeneralPathMixin:
         # ---- what the reader cannot follow (:mod:`.flow`) ----
         if fittable and self.relative and moves_unanchored(self.relative, cur, new):
             fittable = False                 # moves an axis the program has not anchored
-        if (tk.block_delete or self.undecided or CALL_G.intersection(gcodes) or "O" in params
-                or (tk.mcodes and not CALL_M.isdisjoint(tk.mcodes))):
+        if tk.block_delete or self.undecided or is_call(gcodes, tk.mcodes, params):
             unanchor_after(self, tk, gcodes, params, cur, new, state, f_word)
             fittable = False
         elif self.relative and axes and not g53 and (nonmodal == "G92" or (

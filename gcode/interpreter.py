@@ -285,7 +285,8 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
                     element = line_factory(xyz, nxyz)
                     fittable = is_fittable(mode, simple, comments is not None, False, ns, False,
                                            cur, new)
-                    if fittable and relative and moves_unanchored(relative, cur, new):
+                    if (fittable and relative and not relative.isdisjoint(axes)
+                            and moves_unanchored(relative, cur, new)):
                         fittable = False     # moves an axis the program has not anchored
                 if relative and ns.distance == "G90":
                     relative.difference_update(axes)
