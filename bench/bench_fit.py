@@ -11,8 +11,10 @@ words of every line); the ratios to it are printed.
     python bench/bench_fit.py --verify-only ORIGINAL FITTED [--global]   # verify a pair
 
 ``--format`` picks the output dialect (``g06.2``, ``g5``, ``g5.2``, ``bspline``: all streamed;
-the raster is XZ, so G5 and G5.2, XY only, keep it G01). ``--jobs N`` fits with N processes (:mod:`nurbspost.pipeline.pool`); the CPU time of this
-process and of its children is printed too (wall time on a shared machine says little).
+the raster is XZ, so G5 and G5.2, XY only, keep it G01). ``--jobs N`` fits with N processes (:mod:`nurbspost.pipeline.pool`); without it, as
+``nurbspost fit`` does: the usable cores for an input of at least ``POOL_MIN_BYTES``, else 1.
+The CPU time of this process and of its children is printed too (wall time on a shared machine
+says little), with the load average, and the CPU time of this process per phase.
 
 ``--scale N`` writes an N-line synthetic XZ raster (passes of 2000 points 0.05 mm apart along
 X, 0.05 mm between passes, a smooth surface with a ridge every 4.7 mm, 3 decimals, a rapid
@@ -119,7 +121,9 @@ def cpu_seconds() -> float:
 
 
 def bench_file(path: Path, options: FitOptions, verify: bool, out_dir: Path,
-               jobs: int = 1) -> dict:
+               jobs: int | None = None) -> dict:
+    from nurbspost.pipeline.pool import default_jobs
+
     from nurbspost.pipeline.verify import verify_files
 
     out = out_dir / (path.name + ".fitted.nc")
@@ -134,7 +138,8 @@ def bench_file(path: Path, options: FitOptions, verify: bool, out_dir: Path,
     r = {"file": path.name, "lines": rep["input_lines"], "lines_out": rep["output_lines"],
          "curves": rep["nurbs_curves"], "ctrl": rep["control_points"],
          "points": rep["points_in"], "tokenise_s": tok, "fit_s": t_fit, "fit_cpu_s": cpu_fit,
-         "jobs": jobs,
+         "jobs": jobs or f"{default_jobs(path.stat().st_size)} (default)",
+         "load": os.getloadavg()[0], "phases_cpu": dict(phases.cpu),
          "phases": dict(phases.seconds), "max_dev_um": 1e3 * rep["max_deviation_mm"],
          "path_dev_um": 1e3 * rep["max_path_deviation_mm"]}
     if verify:
@@ -162,11 +167,13 @@ def report(r: dict) -> None:
     print(f"  tokenise (re.findall)   {r['tokenise_s']:8.2f} s  {n / r['tokenise_s']:10.0f} lines/s")
     print(f"  fit incl. self-check    {r['fit_s']:8.2f} s  {n / r['fit_s']:10.0f} lines/s  "
           f"= {r['fit_s'] / r['tokenise_s']:.1f} x tokenise  (CPU {r['fit_cpu_s']:.2f} s, "
-          f"jobs {r['jobs']})")
+          f"jobs {r['jobs']}, load {r['load']:.1f})")
     for ph in ("read", "fit", "check", "write"):
         s = r["phases"].get(ph, 0.0)
         print(f"    {ph:6s}                {s:8.2f} s  {n / s if s else 0:10.0f} lines/s  "
-              f"peak RSS {r['rss'].get(ph, 0.0):7.1f} MiB")
+              f"peak RSS {r['rss'].get(ph, 0.0):7.1f} MiB  (CPU here "
+              f"{r['phases_cpu'].get(ph, 0.0):.2f} s = "
+              f"{r['phases_cpu'].get(ph, 0.0) / r['tokenise_s']:.1f} x tokenise)")
     if "verify_s" in r:
         print(f"  verify alone            {r['verify_s']:8.2f} s  {n / r['verify_s']:10.0f} lines/s  "
               f"= {r['verify_s'] / r['tokenise_s']:.1f} x tokenise, peak RSS "
@@ -221,7 +228,8 @@ def main(argv=None) -> int:
     ap.add_argument("--tol", type=float, default=0.005)
     ap.add_argument("--method", default="paper", choices=["paper", "lsq"])
     ap.add_argument("--verify", action="store_true", help="also time verify of the pair")
-    ap.add_argument("--jobs", type=int, default=1, help="processes fitting chains")
+    ap.add_argument("--jobs", type=int, default=None,
+                    help="processes fitting chains (default: as nurbspost fit)")
     ap.add_argument("--format", default="g06.2", choices=["g06.2", "g5", "g5.2", "bspline"],
                     help="output dialect")
     ap.add_argument("--verify-only", nargs=2, type=Path, metavar=("ORIGINAL", "FITTED"),

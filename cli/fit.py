@@ -35,9 +35,10 @@ from .options import (contour_tol_option, fit_options, five_axis_options, output
               help="If the fit fails (not for usage errors), write the input unchanged, say so "
               "on stderr and in the report (status 'copied') and exit 0, so a post never loses "
               "its output.")
-@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+@click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Processes fitting the chains of a streamed G06.2 fit (the output is the "
-              "same bytes for any number; pays only where cores are idle).")
+              "same bytes for any number). Default: the cores this process may run on for "
+              "an input of 256 KiB or more, else 1.")
 @quiet_option
 @wired
 def fit_command(input, output, tol, contour_tol, fmt, feed, method, parameters, min_radius,

@@ -150,7 +150,7 @@ def fit_program(program: Program, options: FitOptions = FitOptions(),
 
 def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
              report: str | None = None, on_progress=None, phases=None,
-             window: int | None = None, jobs: int = 1) -> dict:
+             window: int | None = None, jobs: int | None = None) -> dict:
     """Fit the program in the file ``input`` (``-``: stdin) into the file ``output`` (``-``:
     stdout) as it streams by, in memory bounded by the window, not by the program.
 
@@ -161,12 +161,22 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
     report file has it as the list it always had). Errors as :func:`fit_program`. A program with a G01
     move with rotary words (a tool chain) is read again as a whole and fitted by
     :func:`fit_program_whole`. ``jobs`` processes fit the chains (:mod:`.pool`; the same
-    bytes for any number). Standard input is first copied to a temporary file (deleted after),
+    bytes for any number); None: :func:`~nurbspost.pipeline.pool.default_jobs` of the input's
+    size (the usable cores for a large input, else 1). Standard input is first copied to a temporary file (deleted after),
     so it streams too.
     """
     t0 = time.perf_counter()
     spool = _spool_stdin() if input == "-" else None    # stdin may have to be read twice
     src = spool or input
+    if jobs is None:
+        import os
+
+        from .pool import default_jobs
+
+        try:
+            jobs = default_jobs(os.path.getsize(src))
+        except OSError:         # unreadable: the reader reports it
+            jobs = 1
     try:
         return _fit_path(src, input, output, options, report, on_progress, phases, window,
                          jobs, t0)

@@ -11,15 +11,47 @@ behind them, and each chain's lines and report figures are applied when it is at
 the queue. So the output and the report are the same bytes for any number of jobs. Windowed
 chains (longer than one window) are fitted here, in order, as in a one-process run. At most
 ``4 * jobs`` chains are in flight (memory stays bounded by them).
+
+Start-up: the first chain is fitted in this process, before any worker exists, so the workers
+(forked on the first submit) start with the compiled kernels already loaded (numba, ~0.4 s a
+process otherwise) and no worker is started for a one-chain program.
+
+Default number of processes (:func:`default_jobs`): the cores this process may run on
+(``os.sched_getaffinity``) for an input of at least :data:`POOL_MIN_BYTES`, else 1.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+
+
+POOL_MIN_BYTES = 256 * 1024
+"""Smallest input (bytes) fitted by a pool by default: ~1.7x10^4 lines of a finishing raster,
+8 or more chains. Below, a pool's own cost (pickling, the workers' first loads: ~0.1-0.2 s
+CPU measured) is not paid back by the chains fitted beside the first (bench/bench_fit.py)."""
+
+
+def usable_cores() -> int:
+    """The number of cores this process may run on (its affinity mask; ``os.cpu_count()``
+    where the platform has no affinity)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):   # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def default_jobs(input_bytes: int | None) -> int:
+    """Processes fitting an input of ``input_bytes`` (None: unknown, e.g. a pipe) when the
+    caller does not say: :func:`usable_cores` from :data:`POOL_MIN_BYTES` on, else 1. The
+    output is the same bytes for any number (the module text)."""
+    if input_bytes is None or input_bytes < POOL_MIN_BYTES:
+        return 1
+    return max(1, usable_cores())
 
 
 class _Lite:
@@ -84,6 +116,7 @@ class ChainPool:
         self.in_flight = 0
         self.max_in_flight = 4 * jobs
         self.lines_written = 0
+        self.warm = False       # a chain fitted in this process (see :meth:`inline`)
 
     def text(self, text: str) -> None:
         """A pass-through line: written now, or after the chains before it."""
@@ -107,6 +140,7 @@ class ChainPool:
         n = fit_window(chain, final, self.options, nl, lines.append, part, ph, lambda k: None,
                        False)
         self.queue.append((lines, part, None))
+        self.warm = True
         self._drain()
         return n
 

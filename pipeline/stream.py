@@ -261,7 +261,7 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
                 res.chains += 1
             else:
                 chain.blocks.extend(run.blocks)
-            if run.last and pool is not None and not chain.windowed:
+            if run.last and pool is not None and not chain.windowed and pool.warm:
                 ph.enter("fit")
                 pool.submit(chain, nl or "\n")      # a whole chain: fitted in a worker
                 chain = None

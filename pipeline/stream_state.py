@@ -10,23 +10,28 @@ from dataclasses import dataclass, field
 
 
 class Phases:
-    """Wall time per phase (``read``, ``fit``, ``check``, ``write``), for the benchmark.
+    """Wall time per phase (``read``, ``fit``, ``check``, ``write``) in ``seconds``, and the
+    CPU time of this process per phase in ``cpu`` (worker processes not included), for the
+    benchmark.
 
     ``enter(name)`` switches the current phase and returns the previous one; ``on_switch`` (if
     given) is called with the new phase name (the benchmark samples memory per phase)."""
 
     def __init__(self, on_switch=None):
         self.seconds: dict = {}
+        self.cpu: dict = {}
         self.current = None
         self._t = time.perf_counter()
+        self._c = time.process_time()
         self._on_switch = on_switch
 
     def enter(self, name):
-        now = time.perf_counter()
+        now, cpu = time.perf_counter(), time.process_time()
         prev = self.current
         if prev is not None:
             self.seconds[prev] = self.seconds.get(prev, 0.0) + now - self._t
-        self._t = now
+            self.cpu[prev] = self.cpu.get(prev, 0.0) + cpu - self._c
+        self._t, self._c = now, cpu
         self.current = name
         if self._on_switch is not None:
             self._on_switch(name)

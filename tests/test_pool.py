@@ -63,3 +63,54 @@ def test_fit_path_jobs(tmp_path):
         r.pop("seconds", None)
         r["regions"] = _untimed(r["regions"])
     assert ra == rb
+
+
+def test_default_jobs_rule():
+    import os
+
+    from nurbspost.pipeline import pool
+
+    cores = len(os.sched_getaffinity(0))
+    assert pool.usable_cores() == cores
+    assert pool.default_jobs(None) == 1                      # a pipe of unknown size
+    assert pool.default_jobs(pool.POOL_MIN_BYTES - 1) == 1   # small: stays in this process
+    assert pool.default_jobs(pool.POOL_MIN_BYTES) == cores
+    assert pool.default_jobs(10 * pool.POOL_MIN_BYTES) == cores
+
+
+def test_cli_default_jobs_uses_a_pool_and_gives_the_bytes_of_one_job(tmp_path, monkeypatch):
+    """``nurbspost fit`` without --jobs on a "large" input (the threshold lowered) fits with a
+    pool of the usable cores (2 forced here, so a one-core runner tests it too) and writes
+    exactly the bytes of --jobs 1; the first chain is fitted in this process."""
+    from click.testing import CliRunner
+
+    from nurbspost.cli.main import cli
+    from nurbspost.pipeline import pool
+
+    src = tmp_path / "p.nc"
+    src.write_text(_program(n_pass=4, long_n=150))
+    monkeypatch.setattr(pool, "POOL_MIN_BYTES", 0)
+    monkeypatch.setattr(pool, "usable_cores", lambda: 2)
+    made, submitted = [], []
+    real_init, real_submit = pool.ChainPool.__init__, pool.ChainPool.submit
+
+    def init(self, jobs, *a):
+        made.append(jobs)
+        real_init(self, jobs, *a)
+
+    def submit(self, chain, nl):
+        submitted.append(chain.index)
+        real_submit(self, chain, nl)
+
+    monkeypatch.setattr(pool.ChainPool, "__init__", init)
+    monkeypatch.setattr(pool.ChainPool, "submit", submit)
+    outs = {}
+    for name, extra in (("default", []), ("one", ["--jobs", "1"])):
+        out = tmp_path / f"{name}.nc"
+        r = CliRunner().invoke(cli, ["fit", str(src), "-o", str(out), "-q"] + extra)
+        assert r.exit_code == 0, r.output
+        outs[name] = out.read_bytes()
+    assert made == [2]                      # the default made a pool of 2, --jobs 1 none
+    assert submitted == [1, 2, 3]           # chain 0 fitted here (warm start), 1-3 in workers
+    assert outs["default"] == outs["one"]
+    assert outs["one"].count(b"G06.2") >= 4
