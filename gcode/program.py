@@ -41,6 +41,8 @@ def newline_of(program) -> str:
             return "\r\n"
         if b.text.endswith("\n"):
             return "\n"
+        if b.text.endswith("\r"):     # classic Mac lines (the reader splits after \r)
+            return "\r"
     return "\n"
 
 

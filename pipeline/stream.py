@@ -114,6 +114,14 @@ def _states_vector(text: str) -> bool:
     return "=" in text and states(text)
 
 
+def _newline(text: str) -> str | None:
+    """The line end of a line (``\r\n``, ``\n``, or ``\r`` in a file of classic Mac lines,
+    which the reader splits after ``\r``); None for a line without one (the last)."""
+    if text[-1:] == "\n":
+        return "\r\n" if text[-2:] == "\r\n" else "\n"
+    return "\r" if text[-1:] == "\r" else None
+
+
 def _has_rotary_move(b) -> bool:
     t = b.text
     if b.motion != "G1" or not ("A" in t or "B" in t or "C" in t or "a" in t or "b" in t
@@ -233,8 +241,8 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
                     raise NeedsWholeProgram(item.line_no)
                 res.input_lines += 1
                 text = item.text
-                if nl is None and text[-1:] == "\n":
-                    nl = "\r\n" if text[-2:] == "\r\n" else "\n"
+                if nl is None:
+                    nl = _newline(text)
                 ph.enter("write")
                 if dout is None:
                     emit(text)
@@ -251,8 +259,8 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
             res.input_lines += len(run.blocks)
             if nl is None:
                 for b in run.blocks:
-                    if b.text[-1:] == "\n":
-                        nl = "\r\n" if b.text[-2:] == "\r\n" else "\n"
+                    nl = _newline(b.text)
+                    if nl is not None:
                         break
             if run.first:
                 chain = _Chain(run, res.chains)

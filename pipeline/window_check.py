@@ -92,20 +92,23 @@ def read_back(lines, first_block, state, filename, fmt: str = "g06.2"):
     after a prefix that starts it where the window starts (units, distance mode, position):
     the curve elements (G06.2: its curves; other dialects: none, they are swept), the texts of
     the other blocks, and the read-back blocks."""
-    out = read_window(prefix(first_block, state), lines, filename)
+    # a file of classic Mac lines (\r only) is split after \r only if no \n is in the text
+    nl = "\r" if lines and lines[0][-1:] == "\r" else "\n"
+    out = read_window(prefix(first_block, state, nl), lines, filename)
     if fmt == "g06.2":
         return ([b.element for b in out if b.motion == "G6.2" and b.element is not None],
                 [b.text for b in out if b.motion != "G6.2"], out)
     return [], [b.text for b in out if b.motion not in CURVE_MOTIONS], out
 
 
-def prefix(first_block, state) -> list:
-    """Lines that put the reader where a window starts: units, distance mode, position."""
+def prefix(first_block, state, nl: str = "\n") -> list:
+    """Lines that put the reader where a window starts: units, distance mode, position (each
+    ending in ``nl``)."""
     x, y, z = (float(v) for v in first_block.start[:3])
-    out = ["G21 G90 G94 G17\n", f"G00 X{x:.12f} Y{y:.12f} Z{z:.12f}\n"]
+    out = ["G21 G90 G94 G17" + nl, f"G00 X{x:.12f} Y{y:.12f} Z{z:.12f}" + nl]
     if state.units == "G20":
-        out.append("G20\n")
-    out.append("G91 G01\n" if state.distance == "G91" else "G01\n")
+        out.append("G20" + nl)
+    out.append(("G91 G01" if state.distance == "G91" else "G01") + nl)
     return out
 
 
