@@ -181,3 +181,19 @@ def test_between_test_matches_the_numpy_code(numpy_path):
         assert got == numpy_path(lambda: _within_between(c, (us, ref, tangent), tol)), trial
         verdicts.append(got)
     assert True in verdicts and False in verdicts
+
+
+def test_one_kernel_call_builds_every_kernel_in_every_module():
+    """core/jit.py: the first kernel call replaces every placeholder by its dispatcher, in
+    the face and in each kernels_* module, also the names one module imports from another
+    (a compiled kernel finds its callees through its module's globals)."""
+    import numba
+    from nurbspost.core import jit, kernels_band, kernels_fit, kernels_lsq, kernels_spline
+
+    kernels.schoenberg_whitney(np.linspace(0.0, 1.0, 9), np.r_[[0.0] * 4, 0.5, [1.0] * 4], 3)
+    mods = (kernels, kernels_spline, kernels_fit, kernels_lsq, kernels_band)
+    lazy = [(m.__name__, k) for m in mods for k, v in vars(m).items() if isinstance(v, jit._Lazy)]
+    assert lazy == []
+    assert kernels.foot_points is kernels_fit.foot_points
+    assert kernels_fit._pos is kernels_spline._pos
+    assert isinstance(kernels_band._segdist, numba.core.registry.CPUDispatcher)
