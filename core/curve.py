@@ -149,6 +149,23 @@ class NurbsCurve:
             object.__setattr__(self, name, value)
         return self
 
+    @classmethod
+    def _trusted(cls, degree: int, knots: np.ndarray, control_points: np.ndarray,
+                 homogeneous: np.ndarray) -> "NurbsCurve":
+        """A plain B-spline from fresh arrays the caller built and owns (the compiled
+        refits of :mod:`.fit_problem`): float64 knots, clamped, non-decreasing, of the right
+        length, with a domain; finite ``(n, ndim)`` control points and ``homogeneous`` their
+        ``[V | 1]``. Nothing is checked or copied (:meth:`_plain` checks); the arrays are
+        made read-only. Same object as the constructor's."""
+        self = object.__new__(cls)
+        w = np.ones(control_points.shape[0])
+        for a in (knots, control_points, w):
+            a.setflags(write=False)
+        self.__dict__.update(degree=int(degree), knots=knots, control_points=control_points,
+                             weights=w, _spline=None, _tck=(knots, homogeneous, int(degree)),
+                             _rational=False)
+        return self
+
     # -- basic properties -------------------------------------------------------------------
     @property
     def ndim(self) -> int:

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import kernels
+from . import kernels, lsq
 from .curve import NurbsCurve, curvature_of
 from .smoothing import three_point_radius
 from .distance import Segments, curve_polyline_deviation, segment_band_bounds, segment_distances
@@ -57,6 +57,9 @@ class Quantizer:
         return np.round(np.asarray(t, dtype=float), self.knot_decimals)
 
     def curve(self, c: NurbsCurve) -> NurbsCurve:
+        rounded = c.__dict__.get("_rounded")  # computed with the refit (_fit_compiled)
+        if rounded is not None and (rounded[0] is self or rounded[0] == self):
+            return rounded[1]
         if not c.is_rational:  # rounding keeps the knots in order (the constructor checks the domain)
             return NurbsCurve._plain(c.degree, self.knots(c.knots), self.coords(c.control_points))
         return NurbsCurve(c.degree, self.knots(c.knots), self.coords(c.control_points), c.weights)
@@ -137,6 +140,7 @@ class _RegionProblem:
     _segments: Segments | None = None
     _chords: tuple | None = None           # chord ends, tiled for the three bow samples
     _between: tuple | None = None          # (_between_reference,) once computed
+    _lsq: tuple | None = None              # (compiled refits possible, interpolated rows)
 
     def _kernel_points(self) -> bool:
         """Whether the compiled kernels take this region's points (float64, 2-7 columns)."""
@@ -244,6 +248,14 @@ class _RegionProblem:
 
 
 def _fit_with_knots(prob: _RegionProblem, interior_knots):
+    """The least-squares curve of the region on the interior knots (rounded as the writer
+    rounds them where the region has a quantizer), by :func:`~nurbspost.core.lsq.lsq_spline`;
+    raises :class:`~nurbspost.core.lsq.SchoenbergWhitneyError` where the knots do not fit the
+    data. With the kernels, :func:`_fit_compiled` (the same floats)."""
+    if kernels.ENABLED and prob.quantizer:
+        fit = _fit_compiled(prob, interior_knots)
+        if fit is not None:
+            return fit
     a, b = prob.u[0], prob.u[-1]
     interior = np.asarray(interior_knots, dtype=float)
     if prob.quantizer:  # the written knots are the fitted knots (domain ends are pre-rounded)
@@ -252,6 +264,81 @@ def _fit_with_knots(prob: _RegionProblem, interior_knots):
     t = clamped_knots(interior, a, b, DEGREE)
     return lsq_spline(prob.u, prob.targets, t, DEGREE, interpolate=prob.interpolate,
                       start_tangent=prob.start_tangent)
+
+
+def _refit_setup(prob: _RegionProblem):
+    """``(compiled refits possible, interpolated rows)`` of the region, once: the kernels take
+    float64 C-contiguous targets of 2 to :data:`~nurbspost.core.kernels.MAX_DIM` coordinates on
+    finite, strictly increasing parameters, where :func:`~nurbspost.core.lsq.lsq_spline` takes
+    its dense path (``lsq._data_matrix``) and rounds by decimals the kernels mirror."""
+    if prob._lsq is None:
+        q, u, qz = prob.targets, prob.u, prob.quantizer
+        m = len(u)
+        ok = (isinstance(q, np.ndarray) and q.dtype == np.float64 and q.ndim == 2
+              and q.flags.c_contiguous and 2 <= q.shape[1] <= kernels.MAX_DIM and m >= 2
+              and q.shape[0] == m and isinstance(u, np.ndarray) and u.dtype == np.float64
+              and u.ndim == 1 and u.flags.c_contiguous and bool(np.all(np.isfinite(u)))
+              and bool(np.all(np.diff(u) > 0)) and lsq._data_matrix is not None
+              and type(qz.decimals) is int and type(qz.knot_decimals) is int
+              and 0 <= qz.decimals <= 15 and 0 <= qz.knot_decimals <= 15
+              and (prob.start_tangent is None
+                   or np.asarray(prob.start_tangent, dtype=float).size == q.shape[1]))
+        idx = np.unique(np.concatenate([[0, m - 1], np.asarray(
+            prob.interpolate if prob.interpolate is not None else [], dtype=int)]))
+        ok = ok and idx.ndim == 1 and bool(np.all((idx >= 0) & (idx < m)))
+        prob._lsq = (ok, np.ascontiguousarray(idx, dtype=np.int64))
+    return prob._lsq
+
+
+def _fit_compiled(prob: _RegionProblem, interior_knots) -> NurbsCurve | None:
+    """:func:`_fit_with_knots` by the kernels, the same floats: the knot rounding, the KKT
+    system (:func:`~nurbspost.core.kernels_lsq.refit_system`), numpy's LAPACK solve as
+    ``np.linalg.solve`` calls it, the residual test, end points and the writer's rounding
+    (:func:`~nurbspost.core.kernels_lsq.refit_finish`), which is kept with the curve for
+    :meth:`Quantizer.curve`. None where the numpy code must decide (refinement, errors)."""
+    ok, idx = _refit_setup(prob)
+    interior = np.asarray(interior_knots, dtype=float)
+    if not ok or interior.ndim != 1:
+        return None
+    d = prob.targets.shape[1]
+    qz = prob.quantizer
+    kf, cf = float(10 ** qz.knot_decimals), float(10 ** qz.decimals)
+    st = prob.start_tangent
+    tangent = _NO_TANGENT[d] if st is None else np.asarray(st, dtype=np.float64).reshape(d)
+    verdict, t, K, rhs = kernels.refit_system(prob.u, prob.targets,
+                                              np.ascontiguousarray(interior), kf, idx,
+                                              tangent, st is not None, lsq.DENSE_LIMIT)
+    if verdict != kernels.REFIT_OK:
+        return None
+    try:
+        with np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore"):
+            sol = _solve_gufunc(K, rhs, signature="dd->d")  # np.linalg.solve's call
+    except FloatingPointError:  # np.linalg.solve's LinAlgError (a singular matrix)
+        raise lsq.SchoenbergWhitneyError(-1, t[0], t[-1]) from None
+    if not np.all(np.isfinite(sol)):
+        raise lsq.SchoenbergWhitneyError(-1, t[0], t[-1])
+    verdict, V, H, tq, Vq, Hq, writable = kernels.refit_finish(
+        K, rhs, sol, prob.u, prob.targets, t, kf, float(cf), float(qz.unit_mm))
+    if verdict == kernels.REFIT_SINGULAR:
+        raise lsq.SchoenbergWhitneyError(-1, t[0], t[-1])
+    if verdict != kernels.REFIT_OK:
+        return None
+    curve = NurbsCurve._trusted(DEGREE, t, V, H)
+    if writable:
+        curve.__dict__["_rounded"] = (qz, NurbsCurve._trusted(DEGREE, tq, Vq, Hq))
+    return curve
+
+
+_NO_TANGENT = {d: np.zeros(d) for d in range(2, kernels.MAX_DIM + 1)}
+try:  # the gufunc behind np.linalg.solve (numpy 1.x and 2.x)
+    from numpy.linalg import _umath_linalg
+    _solve_gufunc = _umath_linalg.solve
+except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
+    def _solve_gufunc(K, rhs, signature=None):
+        try:
+            return np.linalg.solve(K, rhs)
+        except np.linalg.LinAlgError:
+            raise FloatingPointError("singular") from None
 
 
 def _fallback(prob: _RegionProblem):

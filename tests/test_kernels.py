@@ -197,3 +197,81 @@ def test_one_kernel_call_builds_every_kernel_in_every_module():
     assert kernels.foot_points is kernels_fit.foot_points
     assert kernels_fit._pos is kernels_spline._pos
     assert isinstance(kernels_band._segdist, numba.core.registry.CPUDispatcher)
+
+
+def test_compiled_refit_is_the_numpy_refit(numpy_path):
+    """_fit_with_knots by the kernels (knot rounding, KKT system, numpy's solve, residual test,
+    end points, the writer's rounding kept with the curve) against the numpy code: the same
+    knots and control points, rounded ones too, and the same errors; the compiled path
+    decides most refits itself (its verdicts are counted)."""
+    from nurbspost.core import fit_problem
+    from nurbspost.core.lsq import SchoenbergWhitneyError
+
+    def outcome(prob, knots):
+        prob._lsq = None
+        try:
+            c = fit_problem._fit_with_knots(prob, knots)
+        except SchoenbergWhitneyError as exc:
+            return str(exc)
+        w = prob.quantizer.curve(c)
+        return c.knots, c.control_points, w.knots, w.control_points
+
+    compiled = {"done": 0, "numpy": 0}
+    real = fit_problem._fit_compiled
+
+    def counting(prob, knots):
+        fit = real(prob, knots)
+        compiled["done" if fit is not None else "numpy"] += 1
+        return fit
+
+    rng = np.random.default_rng(13)
+    errors = 0
+    for trial in range(60):
+        d = int(rng.integers(2, 4))
+        prob = _problem(rng, m=int(rng.integers(8, 220)), d=d)
+        if trial % 4 == 1:
+            prob.start_tangent = rng.normal(size=d)
+        if trial % 3 == 2:
+            prob.interpolate = np.unique(rng.integers(0, len(prob.u), 4))
+        if trial % 5 == 3:
+            prob = _RegionProblem(prob.points, prob.targets, prob.u, prob.tol,
+                                  Quantizer(decimals=4, unit_mm=25.4, knot_decimals=3),
+                                  prob.interpolate)
+        a, b = prob.u[0], prob.u[-1]
+        nk = int(rng.integers(0, max(1, len(prob.u) // 3)))  # up to too many knots: SW errors
+        knots = rng.uniform(a - 0.05 * (b - a), b + 0.05 * (b - a), nk)
+        if nk > 2 and trial % 2:
+            knots[1] = knots[0]                                 # a repeat
+        try:
+            fit_problem._fit_compiled = counting
+            got = outcome(prob, knots)
+        finally:
+            fit_problem._fit_compiled = real
+        ref = numpy_path(lambda: outcome(prob, knots))
+        if isinstance(ref, str):
+            errors += 1
+            assert got == ref, trial
+        else:
+            assert all(np.array_equal(x, y) for x, y in zip(got, ref)), trial
+    assert errors > 0 and compiled["done"] > 30  # both outcomes, and the kernels did decide
+
+
+def test_refit_finish_leaves_refinement_and_singular_systems_to_numpy():
+    """The residual test: a solution the residual shows inexact (or not finite) is not
+    finished by the kernel (numpy refines it, or fails it)."""
+    rng = np.random.default_rng(4)
+    prob = _problem(rng, m=60)
+    t = clamped_knots(np.round(np.linspace(prob.u[0], prob.u[-1], 6)[1:-1], 4), prob.u[0], prob.u[-1])
+    idx = np.array([0, 59], dtype=np.int64)
+    verdict, t2, K, rhs = kernels.refit_system(prob.u, prob.targets, t[4:-4].copy(), 1e4, idx,
+                                               np.zeros(3), False, 120)
+    assert verdict == kernels.REFIT_OK and np.array_equal(t2, t)
+    sol = np.linalg.solve(K, rhs)
+    args = (prob.u, prob.targets, t, 1e4, 1e3, 1.0)
+    assert kernels.refit_finish(K, rhs, sol, *args)[0] == kernels.REFIT_OK
+    off = sol.copy()
+    off[3, 0] += 1e-6 * (1 + abs(off[3, 0]))            # a residual far beyond 1e-12
+    assert kernels.refit_finish(K, rhs, off, *args)[0] == kernels.REFIT_NUMPY
+    bad = sol.copy()
+    bad[0, 1] = np.inf
+    assert kernels.refit_finish(K, rhs, bad, *args)[0] != kernels.REFIT_OK
