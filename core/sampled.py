@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import sample_kernels as _sk
 
 SAG_MM = 1e-4
 """Chord-error bound used to sample curves and arcs (mm): figures are exact to about this
@@ -79,6 +80,19 @@ def _chord_sag(el, u, pts) -> np.ndarray:
 
 FLUSH = 1 << 16
 """Straight moves gathered before they go into one array (bounds the list of reader arrays)."""
+BATCH = 1 << 11
+"""Plain cubic curves sampled in one compiled batch (bounds the batch's temporaries)."""
+
+
+def _element_chunk(k, u, pts, sag, prev) -> dict:
+    """The chunk of element ``k`` sampled at ``u`` (points ``pts``, chord bounds ``sag``),
+    after the vertex ``prev`` (or None)."""
+    joined_first = prev is not None and bool(np.all(np.abs(pts[0] - prev) <= JOIN_MM))
+    n = len(pts)
+    node = np.zeros(n, dtype=bool)
+    node[[0, -1]] = True
+    return dict(verts=pts, joined_first=joined_first, sag=sag,
+                owner=np.full(n - 1, k, dtype=np.int64), u0=u[:-1], u1=u[1:], node=node)
 
 
 class PathBuilder:
@@ -95,6 +109,7 @@ class PathBuilder:
         self._chunks: list = []         # finished pieces: dicts of arrays
         self._prev = None               # the last vertex (array) or None
         self._prev_xyz = None
+        self._pending: list = []        # chunks of plain cubics not sampled yet
         self.elements: list = []
 
     def line(self, start, end) -> None:
@@ -129,6 +144,10 @@ class PathBuilder:
     def element(self, el) -> None:
         from .curve import NurbsCurve
 
+        if (_sk.ENABLED and type(el) is NurbsCurve and el.kernel_tck() is not None
+                and el.ndim == 3):
+            self._pend(el)
+            return
         # NURBS at sag_tol (their points are refined by Newton foot points), arcs and the
         # lines and arcs of an executed G5 path at a tenth of it (cheap: analytic sagitta)
         tol = self.sag_tol if isinstance(el, NurbsCurve) else 0.1 * self.sag_tol
@@ -140,15 +159,45 @@ class PathBuilder:
         k = len(self.elements)
         self.elements.append(el)
         self._flush()
-        joined_first = prev is not None and bool(np.all(np.abs(pts[0] - prev) <= JOIN_MM))
-        n = len(pts)
-        node = np.zeros(n, dtype=bool)
-        node[[0, -1]] = True
-        self._chunks.append(dict(
-            verts=pts, joined_first=joined_first,
-            sag=sag, owner=np.full(n - 1, k, dtype=np.int64), u0=u[:-1], u1=u[1:], node=node))
+        self._chunks.append(_element_chunk(k, u, pts, sag, prev))
         self._prev = None
         self._prev_xyz = pts[-1]
+
+    def _pend(self, el) -> None:
+        """A plain cubic: its chunk is sampled later with others in one compiled batch
+        (:func:`~nurbspost.core.sample_kernels.sample_cubics`: the same floats as
+        :meth:`element`'s numpy code); its end point (what the next move's join test needs)
+        now, by the same evaluation."""
+        prev = self._last_xyz()
+        k = len(self.elements)
+        self.elements.append(el)
+        self._flush()
+        t, cc, _ = el._tck
+        end = _sk.end_point(t, cc)
+        chunk = {"pending": (k, el, prev)}
+        self._chunks.append(chunk)
+        self._pending.append(chunk)
+        self._prev = None
+        self._prev_xyz = end
+        if len(self._pending) >= BATCH:
+            self._sample_pending()
+
+    def _sample_pending(self) -> None:
+        pend, self._pending = self._pending, []
+        if not pend:
+            return
+        els = [c["pending"][1] for c in pend]
+        u, pts, sag, count, flag = _sk.sample_cubics([e._tck for e in els], self.sag_tol)
+        for i, c in enumerate(pend):
+            k, el, prev = c.pop("pending")
+            if flag[i]:             # numpy's special cases: the numpy code
+                uu, pp = el.sample_by_chord(self.sag_tol)
+                pp = np.asarray(pp, dtype=float)[:, :3]
+                uu = np.asarray(uu, dtype=float)
+                c.update(_element_chunk(k, uu, pp, _chord_sag(el, uu, pp), prev))
+                continue
+            a, b = count[i], count[i + 1]
+            c.update(_element_chunk(k, u[a:b], pts[a:b], sag[a:b - 1], prev))
 
     def _last_xyz(self):
         if self._singles:
@@ -172,6 +221,7 @@ class PathBuilder:
 
     def finish(self) -> SampledPath:
         self._flush()
+        self._sample_pending()
         verts, valid, sag, owner, u0, u1, node = [], [], [], [], [], [], []
         first = True
         for c in self._chunks:
