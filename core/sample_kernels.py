@@ -44,6 +44,8 @@ def _build() -> None:
     :mod:`nurbspost.core.kernels`."""
     global _built, ENABLED, _find_interval, _cubic0, _cubic_levels, _combine4, _maximum
     global _spans, _pilot, _steps, _samples, _sags, _curv_parts, _kappa, _end
+    if _built:
+        return
     try:
         import numba
     except ImportError:  # pragma: no cover - kernels.ENABLED saw it, the import failed

@@ -303,6 +303,40 @@ def _chord_to(p, ref: SampledPath, q):
     return np.where(ref.valid[q], d, np.inf)
 
 
+def _levels(path, vc, dv, qv, ref, floor, limit, eps, max_levels, chunk=CHUNK):
+    """The bisection of :func:`path_deviation`: per chord of ``path`` (the valid ones
+    ``vc``, in chunks, level by level) the bound along it; ``floor`` is the running maximum
+    of the figures that stand."""
+    out = np.zeros(len(path) - 1)
+    for lo in range(0, len(vc), chunk):          # chords in chunks: bounded temporaries
+        owner = vc[lo:lo + chunk]
+        p0, p1 = path.verts[owner], path.verts[owner + 1]
+        d0, d1, j0, j1 = dv[owner], dv[owner + 1], qv[owner], qv[owner + 1]
+        for level in range(max_levels + 1):
+            length = np.linalg.norm(p1 - p0, axis=1)
+            ub = np.minimum(np.minimum(np.maximum(d0, _chord_to(p1, ref, j0)),
+                                       np.maximum(_chord_to(p0, ref, j1), d1)),
+                            0.5 * (d0 + d1 + length))
+            ends = np.maximum(d0, d1)
+            open_ = (ub > ends + eps) & (ub > floor) & (ends <= limit)
+            if level == max_levels:
+                open_[:] = False
+            shut = ~open_
+            np.maximum.at(out, owner[shut], ub[shut])
+            if not open_.any():
+                break
+            owner, p0, p1 = owner[open_], p0[open_], p1[open_]
+            d0, d1, j0, j1 = d0[open_], d1[open_], j0[open_], j1[open_]
+            mid = 0.5 * (p0 + p1)
+            dm, jm = _local_nearest(mid, ref, j0)
+            floor = max(floor, float(np.max(dm[dm <= limit], initial=0.0)))
+            p0, p1 = np.vstack([p0, mid]), np.vstack([mid, p1])
+            d0, d1 = np.concatenate([d0, dm]), np.concatenate([dm, d1])
+            j0, j1 = np.concatenate([j0, jm]), np.concatenate([jm, j1])
+            owner = np.concatenate([owner, owner])
+    return out
+
+
 def path_deviation(path: SampledPath, ref: SampledPath, s_path, s_ref, anchors_path,
                    anchors_ref, limit: float, eps: float = 1e-6,
                    max_levels: int = 40) -> tuple[float, int]:
@@ -328,37 +362,15 @@ def path_deviation(path: SampledPath, ref: SampledPath, s_path, s_ref, anchors_p
         return float(segs.nearest(path.verts)[0].max(initial=0.0)), 0
     q0 = _map(s_path, anchors_path, anchors_ref, s_ref, s_path)
     dv, qv = _local_nearest(path.verts, ref, q0)
-    out = np.zeros(len(path) - 1)
     # the running maximum counts only figures that stand (at most ``limit``): chords above it
     # are measured again globally, so their local values must not stop the refinement
     e = np.maximum(dv[vc], dv[vc + 1])
     floor = float(np.max(e[e <= limit], initial=0.0))
-    for lo in range(0, len(vc), CHUNK):          # chords in chunks: bounded temporaries
-        owner = vc[lo:lo + CHUNK]
-        p0, p1 = path.verts[owner], path.verts[owner + 1]
-        d0, d1, j0, j1 = dv[owner], dv[owner + 1], qv[owner], qv[owner + 1]
-        for level in range(max_levels + 1):
-            length = np.linalg.norm(p1 - p0, axis=1)
-            ub = np.minimum(np.minimum(np.maximum(d0, _chord_to(p1, ref, j0)),
-                                       np.maximum(_chord_to(p0, ref, j1), d1)),
-                            0.5 * (d0 + d1 + length))
-            ends = np.maximum(d0, d1)
-            open_ = (ub > ends + eps) & (ub > floor) & (ends <= limit)
-            if level == max_levels:
-                open_[:] = False
-            shut = ~open_
-            np.maximum.at(out, owner[shut], ub[shut])
-            if not open_.any():
-                break
-            owner, p0, p1 = owner[open_], p0[open_], p1[open_]
-            d0, d1, j0, j1 = d0[open_], d1[open_], j0[open_], j1[open_]
-            mid = 0.5 * (p0 + p1)
-            dm, jm = _local_nearest(mid, ref, j0)
-            floor = max(floor, float(np.max(dm[dm <= limit], initial=0.0)))
-            p0, p1 = np.vstack([p0, mid]), np.vstack([mid, p1])
-            d0, d1 = np.concatenate([d0, dm]), np.concatenate([dm, d1])
-            j0, j1 = np.concatenate([j0, jm]), np.concatenate([jm, j1])
-            owner = np.concatenate([owner, owner])
+    if _kernels.ENABLED:         # the same floats, compiled (core/sweep_kernels.py)
+        out = _kernels.path_levels(path, vc, dv, qv, ref, floor, limit, eps, max_levels,
+                                   CHUNK, BAND, MAX_STEPS)
+    else:
+        out = _levels(path, vc, dv, qv, ref, floor, limit, eps, max_levels)
     bound = out[vc] + path.sag[vc]
     far = np.flatnonzero(bound > limit)
     if far.size:

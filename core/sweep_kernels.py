@@ -21,14 +21,16 @@ import numpy as np
 
 from .kernels import ENABLED
 
-__all__ = ["ENABLED", "band_min"]
+__all__ = ["ENABLED", "band_min", "path_levels"]
 
 _built = False
 
 
 def _build() -> None:
     """Replace the kernels of this module by numba dispatchers (once)."""
-    global _built, ENABLED, _chord_cost, _band_min_kernel
+    global _built, ENABLED, _chord_cost, _band_one, _band_min_kernel, _path_levels, _mx, _mn
+    if _built:
+        return
     try:
         import numba
     except ImportError:  # pragma: no cover - kernels.ENABLED saw it, the import failed
@@ -36,7 +38,11 @@ def _build() -> None:
         return
     opts = dict(cache=True, nogil=True, error_model="numpy")
     _chord_cost = numba.njit(inline="always", **opts)(_chord_cost)
+    _band_one = numba.njit(inline="always", **opts)(_band_one)
+    _mx = numba.njit(inline="always", **opts)(_mx)
+    _mn = numba.njit(inline="always", **opts)(_mn)
     _band_min_kernel = numba.njit(**opts)(_band_min_kernel)
+    _path_levels = numba.njit(**opts)(_path_levels)
     _built = True
 
 
@@ -63,39 +69,139 @@ def _chord_cost(px, py, pz, verts, valid, sag, j, vertex_exact):
     return d
 
 
-def _band_min_kernel(points, verts, valid, sag, j0, band, steps, vertex_exact, best, arg):
+def _band_one(px, py, pz, verts, valid, sag, center, band, steps, vertex_exact):
+    """``(value, chord)`` of one point: the band search of ``_band_min``."""
     n_chords = verts.shape[0] - 1
     width = 2 * band + 1
+    b = np.inf
+    a = 0
+    for _ in range(steps):
+        vk = 0.0
+        jk = 0
+        k = 0
+        for o in range(width):
+            j = center - band + o
+            if j < 0:
+                j = 0
+            elif j > n_chords - 1:
+                j = n_chords - 1
+            d = _chord_cost(px, py, pz, verts, valid, sag, j, vertex_exact)
+            if o == 0 or d < vk:
+                vk, jk, k = d, j, o
+        if not vk < b:
+            break
+        b, a = vk, jk
+        lo = center - band
+        hi = center + band
+        at_edge = ((k == 0 and max(lo, 0) > 0)
+                   or (k == width - 1 and min(hi, n_chords - 1) < n_chords - 1))
+        if not (at_edge and math.isfinite(vk)):
+            break
+        center = jk
+    return b, a
+
+
+def _band_min_kernel(points, verts, valid, sag, j0, band, steps, vertex_exact, best, arg):
     for i in range(points.shape[0]):
-        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
-        b = np.inf
-        a = 0
-        center = j0[i]
-        for _ in range(steps):
-            vk = 0.0
-            jk = 0
-            k = 0
-            for o in range(width):
-                j = center - band + o
-                if j < 0:
-                    j = 0
-                elif j > n_chords - 1:
-                    j = n_chords - 1
-                d = _chord_cost(px, py, pz, verts, valid, sag, j, vertex_exact)
-                if o == 0 or d < vk:
-                    vk, jk, k = d, j, o
-            if not vk < b:
+        best[i], arg[i] = _band_one(points[i, 0], points[i, 1], points[i, 2], verts, valid,
+                                    sag, j0[i], band, steps, vertex_exact)
+
+
+def _mx(x, y):
+    """``np.maximum`` of two floats (nan propagates)."""
+    if x != x:
+        return x
+    if y != y:
+        return y
+    return x if x >= y else y
+
+
+def _mn(x, y):
+    """``np.minimum`` of two floats (nan propagates)."""
+    if x != x:
+        return x
+    if y != y:
+        return y
+    return x if x <= y else y
+
+
+def _path_levels(pverts, vc, dv, qv, verts, valid, sag, floor, limit, eps, max_levels, chunk,
+                 band, steps, out):
+    """The bisection of :func:`nurbspost.core.sweep.path_deviation` (chords ``vc`` of the
+    checked path in chunks of ``chunk``, level by level, the running maximum ``floor``
+    raised after each level's middles), its figures into ``out``. Returns the floor."""
+    nvc = vc.size
+    for lo in range(0, nvc, chunk):
+        n = min(chunk, nvc - lo)
+        p0 = np.empty((n, 3))
+        p1 = np.empty((n, 3))
+        d0 = np.empty(n)
+        d1 = np.empty(n)
+        j0 = np.empty(n, dtype=np.int64)
+        j1 = np.empty(n, dtype=np.int64)
+        ow = np.empty(n, dtype=np.int64)
+        for i in range(n):
+            c = vc[lo + i]
+            for q in range(3):
+                p0[i, q] = pverts[c, q]
+                p1[i, q] = pverts[c + 1, q]
+            d0[i], d1[i], j0[i], j1[i], ow[i] = dv[c], dv[c + 1], qv[c], qv[c + 1], c
+        for level in range(max_levels + 1):
+            is_open = np.zeros(n, dtype=np.bool_)
+            m = 0
+            for i in range(n):
+                dx = p1[i, 0] - p0[i, 0]
+                dy = p1[i, 1] - p0[i, 1]
+                dz = p1[i, 2] - p0[i, 2]
+                length = math.sqrt((dx * dx + dy * dy) + dz * dz)
+                c1 = _chord_cost(p1[i, 0], p1[i, 1], p1[i, 2], verts, valid, sag, j0[i], False)
+                c0 = _chord_cost(p0[i, 0], p0[i, 1], p0[i, 2], verts, valid, sag, j1[i], False)
+                ub = _mn(_mn(_mx(d0[i], c1), _mx(c0, d1[i])), 0.5 * (d0[i] + d1[i] + length))
+                ends = _mx(d0[i], d1[i])
+                op = (ub > ends + eps) and (ub > floor) and (ends <= limit)
+                if level == max_levels:
+                    op = False
+                if op:
+                    is_open[i] = True
+                    m += 1
+                else:
+                    out[ow[i]] = _mx(out[ow[i]], ub)
+            if m == 0:
                 break
-            b, a = vk, jk
-            lo = center - band
-            hi = center + band
-            at_edge = ((k == 0 and max(lo, 0) > 0)
-                       or (k == width - 1 and min(hi, n_chords - 1) < n_chords - 1))
-            if not (at_edge and math.isfinite(vk)):
-                break
-            center = jk
-        best[i] = b
-        arg[i] = a
+            q0 = np.empty((2 * m, 3))
+            q1 = np.empty((2 * m, 3))
+            e0 = np.empty(2 * m)
+            e1 = np.empty(2 * m)
+            k0 = np.empty(2 * m, dtype=np.int64)
+            k1 = np.empty(2 * m, dtype=np.int64)
+            ow2 = np.empty(2 * m, dtype=np.int64)
+            r = 0
+            top = 0.0
+            for i in range(n):
+                if not is_open[i]:
+                    continue
+                mx = 0.5 * (p0[i, 0] + p1[i, 0])
+                my = 0.5 * (p0[i, 1] + p1[i, 1])
+                mz = 0.5 * (p0[i, 2] + p1[i, 2])
+                dm, jm = _band_one(mx, my, mz, verts, valid, sag, j0[i], band, steps, False)
+                if dm <= limit and dm > top:
+                    top = dm
+                for q in range(3):
+                    q0[r, q] = p0[i, q]
+                    q1[r, q] = p1[i, q]
+                q1[r, 0], q1[r, 1], q1[r, 2] = mx, my, mz
+                q0[m + r, 0], q0[m + r, 1], q0[m + r, 2] = mx, my, mz
+                for q in range(3):
+                    q1[m + r, q] = p1[i, q]
+                e0[r], e1[r], k0[r], k1[r] = d0[i], dm, j0[i], jm
+                e0[m + r], e1[m + r], k0[m + r], k1[m + r] = dm, d1[i], jm, j1[i]
+                ow2[r] = ow2[m + r] = ow[i]
+                r += 1
+            if top > floor:
+                floor = top
+            p0, p1, d0, d1, j0, j1, ow = q0, q1, e0, e1, k0, k1, ow2
+            n = 2 * m
+    return floor
 
 
 def band_min(points, path, j0, band: int, steps: int, vertex_exact: bool):
@@ -111,3 +217,16 @@ def band_min(points, path, j0, band: int, steps: int, vertex_exact: bool):
                      path.sag, np.ascontiguousarray(j0, dtype=np.int64), band, steps,
                      vertex_exact, best, arg)
     return best, arg
+
+
+def path_levels(path, vc, dv, qv, ref, floor, limit, eps, max_levels, chunk, band, steps):
+    """The figures per chord (``out``, len(path) - 1) of the bisection of
+    :func:`nurbspost.core.sweep.path_deviation`, compiled (call only when :data:`ENABLED`)."""
+    if not _built:
+        _build()
+    out = np.zeros(len(path) - 1)
+    _path_levels(path.verts, np.ascontiguousarray(vc, dtype=np.int64), dv,
+                 np.ascontiguousarray(qv, dtype=np.int64), ref.verts, ref.valid, ref.sag,
+                 float(floor), float(limit), float(eps), int(max_levels), int(chunk), band,
+                 steps, out)
+    return out

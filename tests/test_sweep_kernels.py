@@ -57,3 +57,35 @@ def test_sweep_figures_are_the_same_floats(monkeypatch):
                     b.u0, b.u1, b.node, [])
     r1, r2 = _both(monkeypatch, lambda: sw.sweep_check(a, b, 0.005, 0.015))
     assert r1 == r2
+
+
+def test_bisection_is_the_numpy_codes(monkeypatch):
+    """path_deviation's bisection (compiled: sweep_kernels.path_levels) gives the numpy
+    code's figure for every chord, on paths whose chords pass between reference vertices (so
+    they are bisected, some many levels deep) and with the running maximum stopping some."""
+    rng = np.random.default_rng(21)
+    bisected = 0
+    for trial in range(4):
+        ref = _path(rng, 500)
+        n = 300
+        k = np.sort(rng.choice(len(ref) - 1, n, replace=False))
+        # vertices near the reference, chords long enough to span several reference chords
+        verts = ref.verts[k] + rng.normal(0, 0.01, (n, 3))
+        valid = rng.random(n - 1) > 0.05
+        z = np.zeros(n - 1)
+        path = SampledPath(verts, valid, z + 1e-5, np.full(n - 1, -1), z, z + 1,
+                           np.ones(n, bool), [])
+        vc = np.flatnonzero(path.valid)
+        j0 = np.clip(np.searchsorted(np.arange(len(ref)), k) - 1, 0, len(ref) - 2)
+        dv, qv = sw._local_nearest(path.verts, ref, j0)
+        e = np.maximum(dv[vc], dv[vc + 1])
+        for limit in (0.05, 0.02 if trial % 2 else 1.0):
+            floor = float(np.max(e[e <= limit], initial=0.0))
+            a = kern.path_levels(path, vc, dv, qv, ref, floor, limit, 1e-6, 40, 64,
+                                 sw.BAND, sw.MAX_STEPS)
+            b = sw._levels(path, vc, dv, qv, ref, floor, limit, 1e-6, 40, 64)
+            assert np.array_equal(a, b)
+            ends = np.zeros(n - 1)
+            ends[vc] = e
+            bisected += int(np.count_nonzero(a > ends + 1e-6))
+    assert bisected > 50
