@@ -12,7 +12,7 @@ samples, and numpy's own ``s1 ** 1.5`` between them (numpy's power may be vector
 differently from the C library's, so it stays numpy's).
 
 Same floats, operation by operation: scipy's de Boor evaluation
-(:mod:`nurbspost.core.kernels`: ``_find_interval``, ``_cubic_levels``, ``_combine4``), the
+(:mod:`nurbspost.core.kernels_spline`: ``_find_interval``, ``_cubic_levels``, ``_combine4``), the
 clip of the parameters to the domain, ``einsum``'s order for the dot products of the
 curvature, ``norm`` summed left to right, numpy's pairwise sum of a pilot span's 16 chord
 lengths (eight lanes, ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``), ``ceil`` and
@@ -28,47 +28,16 @@ import math
 
 import numpy as np
 
-from . import kernels as _k
+from .jit import inline, jit
+from .kernels import ENABLED  # noqa: F401  (True when the loops here are used)
+from .kernels_spline import _combine4, _cubic0, _cubic_levels, _find_interval, _kappa, _maximum
 
-ENABLED = _k.ENABLED
-"""Whether :func:`sample_cubics` is used (numba installed and ``NURBSPOST_JIT`` not 0)."""
 PILOT = 16
 """Pilot steps per knot span (:meth:`NurbsCurve.sample_by_chord`)."""
 _LIN = np.linspace(0, 1, PILOT + 1)
 
-_built = False
 
-
-def _build() -> None:
-    """Compile the loops of this module with numba (once); the spline helpers are those of
-    :mod:`nurbspost.core.kernels`."""
-    global _built, ENABLED, _find_interval, _cubic0, _cubic_levels, _combine4, _maximum
-    global _spans, _pilot, _steps, _samples, _sags, _curv_parts, _kappa, _end
-    if _built:
-        return
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - kernels.ENABLED saw it, the import failed
-        ENABLED = False
-        return
-    _k._build()
-    if not _k.ENABLED:  # pragma: no cover
-        ENABLED = False
-        return
-    _find_interval, _cubic0, _cubic_levels = _k._find_interval, _k._cubic0, _k._cubic_levels
-    _combine4, _maximum = _k._combine4, _k._maximum
-    jit = numba.njit(cache=True, nogil=True, error_model="numpy")
-    inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-    _curv_parts, _kappa = inline(_curv_parts), inline(_kappa)
-    _spans, _pilot, _steps = jit(_spans), jit(_pilot), jit(_steps)
-    _samples, _sags, _end = jit(_samples), jit(_sags), jit(_end)
-    _built = True
-
-
-# the helpers of core.kernels, bound here when compiled (_build)
-_find_interval = _cubic0 = _cubic_levels = _combine4 = _maximum = None
-
-
+@jit
 def _spans(T, kofs, tofs):
     """Distinct knots in each curve's domain (``np.unique`` of the knots in ``[a, b]``: the
     values ``T[3 .. len - 4]`` of a cubic's clamped knot vector) into one array; ``tofs``
@@ -87,6 +56,7 @@ def _spans(T, kofs, tofs):
     return out
 
 
+@inline
 def _curv_parts(t, c, x, ell, buf):
     """``|C'|^2`` and ``max(|C'|^2 |C''|^2 - (C'.C'')^2, 0)`` at ``x`` as
     :func:`~nurbspost.core.curve.curvature_of` computes them (einsum's two lanes: columns 0
@@ -101,6 +71,7 @@ def _curv_parts(t, c, x, ell, buf):
     return s1, _maximum(s1 * s2 - s12 * s12, 0.0)
 
 
+@jit
 def _pilot(T, kofs, C, cofs, tu, tofs, lin, flag):
     """Per span of every curve the length of its 16-step pilot polyline (summed as numpy's
     pairwise ``sum``), and per pilot point ``|C'|^2`` and the cross part of the curvature."""
@@ -141,10 +112,7 @@ def _pilot(T, kofs, C, cofs, tu, tofs, lin, flag):
     return seg, s1, cr
 
 
-def _kappa(s1, cross2, s1_15):
-    return math.sqrt(cross2) / s1_15 if s1 > 0 else 0.0
-
-
+@jit
 def _steps(tu, tofs, seg, s1, cr, s1_15, tol, max_points, flag):
     """Steps per span (``ceil(seg sqrt(max(kappa, 1e-300) / (8 tol)))`` clipped to
     ``[1, max(1, max_points // spans)]``) and the sample count of every curve (``sum + 1``);
@@ -176,6 +144,7 @@ def _steps(tu, tofs, seg, s1, cr, s1_15, tol, max_points, flag):
     return need, count
 
 
+@jit
 def _samples(T, kofs, C, cofs, tu, tofs, need, count, flag):
     """The sample parameters of every curve (``j * step + t_s`` per span, then ``b``), the
     points there, and ``|C'|^2`` and the cross part at the samples and the chord middles."""
@@ -224,6 +193,7 @@ def _samples(T, kofs, C, cofs, tu, tofs, need, count, flag):
     return u, pts, s1u, cru, s1m, crm
 
 
+@jit
 def _sags(pts, count, s1u, cru, s1u_15, s1m, crm, s1m_15):
     """Chord-error bound of every chord (``chord ** 2 * kappa / 8 + 1e-12``, ``kappa`` the
     ``maximum`` of the curvature at its start, middle and end); the last sample of each curve
@@ -244,6 +214,7 @@ def _sags(pts, count, s1u, cru, s1u_15, s1m, crm, s1m_15):
     return sag
 
 
+@jit
 def _end(t, c):
     b = t[t.size - 4]
     ell = _find_interval(t, 3, b, 3)
@@ -256,8 +227,6 @@ def _end(t, c):
 def end_point(t, c) -> np.ndarray:
     """The end point (3,) of a plain cubic 3-D curve with knots ``t`` and homogeneous
     coefficients ``c``: the last point :func:`sample_cubics` gives it (and scipy's)."""
-    if not _built:
-        _build()
     return _end(t, c)
 
 
@@ -270,8 +239,6 @@ def sample_cubics(tcks, tol: float, max_points: int = 1_000_000):
     exactly as ``sample_by_chord(tol, max_points)`` and ``_chord_sag`` give them; where
     ``flag[i]`` the curve left the ordinary case and the caller samples it by the numpy code
     (its one row here is a placeholder)."""
-    if not _built:
-        _build()
     n = len(tcks)
     lens = np.fromiter((len(t[0]) for t in tcks), dtype=np.int64, count=n)
     clen = np.fromiter((len(t[1]) for t in tcks), dtype=np.int64, count=n)

@@ -56,7 +56,6 @@ def test_batch_is_the_numpy_code():
     C = np.concatenate([t[1] for t in tcks])
     kofs = np.concatenate([[0], np.cumsum([len(t[0]) for t in tcks])])
     cofs = np.concatenate([[0], np.cumsum([len(t[1]) for t in tcks])])
-    sk._build()
     tofs = np.empty(len(els) + 1, dtype=np.int64)
     tu = sk._spans(T, kofs, tofs)
     seg, s1, cr = sk._pilot(T, kofs, C, cofs, tu, tofs, sk._LIN, np.zeros(len(els), bool))
