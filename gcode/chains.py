@@ -33,7 +33,11 @@ def find_chains(program: Program, min_points: int = MIN_POINTS) -> list[Chain]:
     n = len(blocks)
     # the reader starts at an assumed origin; a move from there starts where the machine
     # happens to be, so it cannot be the first point of a curve
-    origin = blocks[0].start if blocks else None
+    # (a part of a program, :mod:`nurbspost.pipeline.rotary_stream`, names the program's own
+    # start position as ``origin``)
+    origin = getattr(program, "origin", None)
+    if origin is None:
+        origin = blocks[0].start if blocks else None
     i = 0
     while i < n:
         b = blocks[i]

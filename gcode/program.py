@@ -46,7 +46,8 @@ def newline_of(program) -> str:
     return "\n"
 
 
-def output_lines(program, fits: Iterable, *, knot_decimals: int = 4, writer=None) -> Iterator[str]:
+def output_lines(program, fits: Iterable, *, knot_decimals: int = 4, writer=None, nl=None,
+                 stated=None) -> Iterator[str]:
     """Yield the output text, block by block.
 
     ``fits`` holds ``(chain, chain_fit)`` pairs in program order. Blocks outside fitted chains
@@ -66,11 +67,14 @@ def output_lines(program, fits: Iterable, *, knot_decimals: int = 4, writer=None
     between. After such a chain the program's own path-control mode is stated again
     (:meth:`~nurbspost.gcode.dialects.CurveWriter.restore_lines`), so that the moves after it
     are blended as the program set them.
+
+    ``nl`` and ``stated`` (the line end and the path-control statement in force at its start)
+    are given when ``program`` is a part of a program (:mod:`nurbspost.pipeline.rotary_stream`).
     """
-    nl = newline_of(program)
+    nl = nl or newline_of(program)
     blocks = program.blocks
     nxt = 0
-    stated = None           # the program's own path-control statement so far (dialects)
+    # stated: the program's own path-control statement so far (dialects)
     scanned = 0
     for chain, fit in fits:
         state = blocks[chain.first].state

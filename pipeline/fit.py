@@ -135,11 +135,23 @@ def fit_program(program: Program, options: FitOptions = FitOptions(),
     is ever returned. The fitter works to ``options.work_tol`` so that the independent
     measurement still reports at most ``tol``. ``on_progress(n)`` is called with the
     number of cutter points of each fitted piece (a progress bar). Programs with rotary (tool)
-    chains (:func:`tool_chains_of`) are fitted by :func:`fit_program_whole`.
+    chains (:func:`tool_chains_of`) are fitted segment by segment, each chain checked alone
+    (:func:`nurbspost.pipeline.rotary_stream.fit_rotary_blocks`: the bytes of
+    :func:`fit_program_whole`), programs with orientation vectors by :func:`fit_program_whole`.
     """
-    if _tool_chains_cached(program, options):
-        return fit_program_whole(program, options, on_progress)
     t0 = time.perf_counter()
+    if _tool_chains_cached(program, options):
+        from .rotary_stream import fit_rotary_blocks
+
+        chunks = []
+        try:
+            rep, fits = fit_rotary_blocks(iter(program.blocks), program.filename, options,
+                                          chunks.append, on_progress=on_progress,
+                                          units=lambda: program.units, keep_fits=True)
+        except NeedsWholeProgram:       # orientation vectors: found over the whole program
+            return fit_program_whole(program, options, on_progress)
+        rep["seconds"] = round(time.perf_counter() - t0, 3)
+        return FitResult("".join(chunks), rep, fits)
     chunks: list = []
     res = fit_blocks(iter(program.blocks), program.filename, options, chunks.append,
                      on_progress=on_progress, keep_fits=True, units=lambda: program.units)
@@ -214,16 +226,39 @@ def _fit_path(src, input, output, options, report, on_progress, phases, window, 
             res = fit_blocks(blocks, input, options, write, on_progress=on_progress,
                              phases=phases, units=lambda: blocks.units, whole_on_rotary=True,
                              jobs=jobs, regions=RegionLog(), **kw)
-    except NeedsWholeProgram:
-        run = fit_program(read_program(read_text(src), input), options, on_progress)
-        write_atomic(output, [run.text])
-        if report:
-            write_atomic(report, [run.report_json()])
-        return run.report
-    rep = stream_report(res, options)
+    except NeedsWholeProgram:       # a rotary move: the program is streamed again, by segments
+        rep = _fit_rotary_path(src, input, output, options, on_progress, phases)
+        if rep is None:             # orientation vectors: read and fitted whole
+            run = fit_program_whole(read_program(read_text(src), input), options, on_progress)
+            write_atomic(output, [run.text])
+            if report:
+                write_atomic(report, [run.report_json()])
+            return run.report
+    else:
+        rep = stream_report(res, options)
     rep["seconds"] = round(time.perf_counter() - t0, 3)
     if report:      # the regions are read back from disk one at a time (pipeline/regions.py)
         write_atomic(report, report_chunks(rep))
+    return rep
+
+
+def _fit_rotary_path(src, input, output, options, on_progress, phases):
+    """The report of the rotary stream (:mod:`.rotary_stream`) of the file ``src`` into
+    ``output``; None (nothing written) for a program with orientation vectors."""
+    from ..gcode.flow import file_jump_targets
+    from ..gcode.reader import file_lines, read_blocks
+    from .io import atomic_output
+    from .regions import RegionLog
+    from .rotary_stream import fit_rotary_blocks
+
+    blocks = read_blocks(file_lines(src), input, file_jump_targets(src))
+    try:
+        with atomic_output(output) as write:
+            rep, _ = fit_rotary_blocks(blocks, input, options, write, on_progress=on_progress,
+                                       phases=phases, units=lambda: blocks.units,
+                                       regions=RegionLog())
+    except NeedsWholeProgram:
+        return None
     return rep
 
 
@@ -274,18 +309,32 @@ def fit_program_whole(program: Program, options: FitOptions = FitOptions(),
     """
     t0 = time.perf_counter()
     fits = fit_chains(program, options, on_progress)
-    text, fitted, check = _assemble_and_check(program, fits, options)
+    fits, text, fitted, check = checked_fits(
+        fits, lambda f: _assemble_and_check(program, f, options), options, program.filename)
+    report = fit_report(program, fits, options, check, len(fitted.blocks))
+    report["seconds"] = round(time.perf_counter() - t0, 3)
+    return FitResult(text, report, fits)
+
+
+def checked_fits(fits: list, assemble, options: FitOptions, filename: str):
+    """``(fits, text, fitted, check)`` after the self-check of the output ``assemble(fits)``
+    makes (``(text, fitted_program, verification)``) and its fallbacks: the pieces that fail
+    their own check stay G01 (:func:`drop_failing_pieces`), then, if only the rotary check
+    fails, every curve that turns a rotary axis (:func:`drop_rotary_curves`); a failure that
+    remains raises :class:`FitCheckError`. The whole-program path and the rotary stream
+    (:mod:`.rotary_stream`, per chain) decide alike."""
+    text, fitted, check = assemble(fits)
     if not check.ok and not check.missing_lines:
         # a valid program is never refused for hard geometry: the pieces whose written curve
         # misses their own cutter points or leaves the band stay G01 (byte for byte), and the whole is checked again
         fits, dropped = drop_failing_pieces(fits, fitted, options.tol, options.band)
         if dropped:
-            text, fitted, check = _assemble_and_check(program, fits, options)
+            text, fitted, check = assemble(fits)
     if not check.ok and not check.missing_lines and check.point_ok and check.path_ok:
         # the rotary check failed: the curves that turn rotary axes stay G01
         fits, dropped = drop_rotary_curves(fits)
         if dropped:
-            text, fitted, check = _assemble_and_check(program, fits, options)
+            text, fitted, check = assemble(fits)
     if not check.ok:
         if check.missing_lines:
             where = f"line {check.missing_lines[0]} lost"
@@ -298,11 +347,9 @@ def fit_program_whole(program: Program, options: FitOptions = FitOptions(),
         else:
             where = (f"max rotary deviation {check.max_angle_deviation_deg:.5f} deg > "
                      f"{options.angle_tol:g} deg")
-        raise FitCheckError(f"{program.filename}: self-check of the output failed ({where}); "
+        raise FitCheckError(f"{filename}: self-check of the output failed ({where}); "
                             "nothing written")
-    report = fit_report(program, fits, options, check, len(fitted.blocks))
-    report["seconds"] = round(time.perf_counter() - t0, 3)
-    return FitResult(text, report, fits)
+    return fits, text, fitted, check
 
 
 def drop_rotary_curves(fits: list) -> tuple[list, int]:

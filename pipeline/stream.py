@@ -5,8 +5,9 @@ writes every block that is not part of a chain at once, byte for byte, and fits 
 (:func:`nurbspost.gcode.chains.stream_items`) as soon as it ends, or window by window when it is
 longer than ``window`` blocks; each window's output is checked before it is written. It
 writes G06.2 and the other dialects (``g5``, ``g5.2``, ``bspline``: their context lines around
-chains by :mod:`nurbspost.pipeline.dialect_output`); programs with rotary (tool) chains or
-orientation vectors are fitted as a whole (:func:`nurbspost.pipeline.fit.fit_program_whole`).
+chains by :mod:`nurbspost.pipeline.dialect_output`); programs with rotary (tool) chains are
+streamed by segments (:mod:`nurbspost.pipeline.rotary_stream`), programs with orientation
+vectors fitted as a whole (:func:`nurbspost.pipeline.fit.fit_program_whole`).
 
 Seam rule (chains longer than one window)
     A window of ``window`` blocks is fitted as a chain; the pieces after its last *corner* join
@@ -103,8 +104,9 @@ def _kind_line_cost(kind: str, curve) -> int:
 
 class NeedsWholeProgram(Exception):
     """Raised by :func:`fit_blocks` (``whole_on_rotary``) at the first G01 move with rotary
-    words: tool chains are found and fitted on the whole program
-    (:func:`nurbspost.pipeline.fit.fit_program_whole`)."""
+    words (the caller streams the program again by segments, :mod:`.rotary_stream`), and by
+    :func:`~nurbspost.pipeline.rotary_stream.fit_rotary_blocks` at a line with an orientation
+    vector (fitted whole, :func:`nurbspost.pipeline.fit.fit_program_whole`)."""
 
 
 def _states_vector(text: str) -> bool:
