@@ -34,6 +34,9 @@ def curvature_of(d1, d2) -> np.ndarray:
     return np.where(s1 > 0, k, 0.0)
 
 
+_UNIT_WEIGHTS: dict = {}
+
+
 def _frozen(a, dtype=float):
     a = np.array(a, dtype=dtype, copy=True)
     a.setflags(write=False)
@@ -158,9 +161,15 @@ class NurbsCurve:
         ``[V | 1]``. Nothing is checked or copied (:meth:`_plain` checks); the arrays are
         made read-only. Same object as the constructor's."""
         self = object.__new__(cls)
-        w = np.ones(control_points.shape[0])
-        for a in (knots, control_points, w):
-            a.setflags(write=False)
+        n = control_points.shape[0]
+        w = _UNIT_WEIGHTS.get(n)
+        if w is None:  # read-only unit weights, shared by the curves of n control points
+            w = np.ones(n)
+            w.setflags(write=False)
+            if n <= 4096:
+                _UNIT_WEIGHTS[n] = w
+        knots.setflags(write=False)
+        control_points.setflags(write=False)
         self.__dict__.update(degree=int(degree), knots=knots, control_points=control_points,
                              weights=w, _spline=None, _tck=(knots, homogeneous, int(degree)),
                              _rational=False)

@@ -140,7 +140,7 @@ class _RegionProblem:
     _segments: Segments | None = None
     _chords: tuple | None = None           # chord ends, tiled for the three bow samples
     _between: tuple | None = None          # (_between_reference,) once computed
-    _lsq: tuple | None = None              # (compiled refits possible, interpolated rows)
+    _lsq: tuple | None = None              # (_refit_setup,) once computed
 
     def _kernel_points(self) -> bool:
         """Whether the compiled kernels take this region's points (float64, 2-7 columns)."""
@@ -202,8 +202,14 @@ class _RegionProblem:
         if kernels.ENABLED and written.kernel_tck() is not None and self._kernel_points():
             t, cc, p = written.kernel_tck()
             allowance = self._allowance if bow_check else np.zeros(max(0, m - 1))
-            bow, s1, cross2 = kernels.guards_raw(t, cc, p, self.points,
-                                                 np.ascontiguousarray(u_foot, dtype=np.float64),
+            u_foot = np.ascontiguousarray(u_foot, dtype=np.float64)
+            if m > 1:  # one call where the curvature verdicts need no numpy power
+                out, sure = kernels.guards_sure(t, cc, p, self.points, u_foot, bool(bow_check),
+                                                bool(kappa_check), allowance,
+                                                float(self.kappa_allow))
+                if sure:
+                    return out
+            bow, s1, cross2 = kernels.guards_raw(t, cc, p, self.points, u_foot,
                                                  bool(bow_check), bool(kappa_check), allowance)
             with np.errstate(over="ignore", invalid="ignore"):
                 s1_15 = s1 ** 1.5  # numpy's power, as curvature_of takes it
@@ -267,12 +273,14 @@ def _fit_with_knots(prob: _RegionProblem, interior_knots):
 
 
 def _refit_setup(prob: _RegionProblem):
-    """``(compiled refits possible, interpolated rows)`` of the region, once: the kernels take
-    float64 C-contiguous targets of 2 to :data:`~nurbspost.core.kernels.MAX_DIM` coordinates on
-    finite, strictly increasing parameters, where :func:`~nurbspost.core.lsq.lsq_spline` takes
-    its dense path (``lsq._data_matrix``) and rounds by decimals the kernels mirror."""
+    """What the compiled refits of the region need, once: None where they do not apply,
+    else ``(interpolated rows, 10^knot decimals, 10^decimals, unit, start tangent or zeros,
+    has a start tangent)``. The kernels take float64 C-contiguous targets of 2 to
+    :data:`~nurbspost.core.kernels.MAX_DIM` coordinates on finite, strictly increasing
+    parameters, where :func:`~nurbspost.core.lsq.lsq_spline` takes its dense path
+    (``lsq._data_matrix``) and rounds by decimals the kernels mirror."""
     if prob._lsq is None:
-        q, u, qz = prob.targets, prob.u, prob.quantizer
+        q, u, qz, st = prob.targets, prob.u, prob.quantizer, prob.start_tangent
         m = len(u)
         ok = (isinstance(q, np.ndarray) and q.dtype == np.float64 and q.ndim == 2
               and q.flags.c_contiguous and 2 <= q.shape[1] <= kernels.MAX_DIM and m >= 2
@@ -281,13 +289,19 @@ def _refit_setup(prob: _RegionProblem):
               and bool(np.all(np.diff(u) > 0)) and lsq._data_matrix is not None
               and type(qz.decimals) is int and type(qz.knot_decimals) is int
               and 0 <= qz.decimals <= 15 and 0 <= qz.knot_decimals <= 15
-              and (prob.start_tangent is None
-                   or np.asarray(prob.start_tangent, dtype=float).size == q.shape[1]))
+              and (st is None or np.asarray(st, dtype=float).size == q.shape[1]))
         idx = np.unique(np.concatenate([[0, m - 1], np.asarray(
             prob.interpolate if prob.interpolate is not None else [], dtype=int)]))
         ok = ok and idx.ndim == 1 and bool(np.all((idx >= 0) & (idx < m)))
-        prob._lsq = (ok, np.ascontiguousarray(idx, dtype=np.int64))
-    return prob._lsq
+        if ok:
+            d = q.shape[1]
+            tangent = np.zeros(d) if st is None else np.array(st, dtype=np.float64).reshape(d)
+            prob._lsq = ((np.ascontiguousarray(idx, dtype=np.int64),
+                          float(10 ** qz.knot_decimals), float(10 ** qz.decimals),
+                          float(qz.unit_mm), tangent, st is not None),)
+        else:
+            prob._lsq = (None,)
+    return prob._lsq[0]
 
 
 def _fit_compiled(prob: _RegionProblem, interior_knots) -> NurbsCurve | None:
@@ -296,40 +310,34 @@ def _fit_compiled(prob: _RegionProblem, interior_knots) -> NurbsCurve | None:
     ``np.linalg.solve`` calls it, the residual test, end points and the writer's rounding
     (:func:`~nurbspost.core.kernels_lsq.refit_finish`), which is kept with the curve for
     :meth:`Quantizer.curve`. None where the numpy code must decide (refinement, errors)."""
-    ok, idx = _refit_setup(prob)
-    interior = np.asarray(interior_knots, dtype=float)
-    if not ok or interior.ndim != 1:
+    setup = _refit_setup(prob)
+    if setup is None:
         return None
-    d = prob.targets.shape[1]
-    qz = prob.quantizer
-    kf, cf = float(10 ** qz.knot_decimals), float(10 ** qz.decimals)
-    st = prob.start_tangent
-    tangent = _NO_TANGENT[d] if st is None else np.asarray(st, dtype=np.float64).reshape(d)
-    verdict, t, K, rhs = kernels.refit_system(prob.u, prob.targets,
-                                              np.ascontiguousarray(interior), kf, idx,
-                                              tangent, st is not None, lsq.DENSE_LIMIT)
-    if verdict != kernels.REFIT_OK:
+    idx, kf, cf, unit, tangent, has_start = setup
+    interior = np.ascontiguousarray(interior_knots, dtype=np.float64)
+    if interior.ndim != 1:
+        return None
+    verdict, t, K, rhs = kernels.refit_system(prob.u, prob.targets, interior, kf, idx,
+                                              tangent, has_start, lsq.DENSE_LIMIT)
+    if verdict:  # kernels.REFIT_NUMPY
         return None
     try:
         with np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore"):
             sol = _solve_gufunc(K, rhs, signature="dd->d")  # np.linalg.solve's call
     except FloatingPointError:  # np.linalg.solve's LinAlgError (a singular matrix)
         raise lsq.SchoenbergWhitneyError(-1, t[0], t[-1]) from None
-    if not np.all(np.isfinite(sol)):
-        raise lsq.SchoenbergWhitneyError(-1, t[0], t[-1])
     verdict, V, H, tq, Vq, Hq, writable = kernels.refit_finish(
-        K, rhs, sol, prob.u, prob.targets, t, kf, float(cf), float(qz.unit_mm))
-    if verdict == kernels.REFIT_SINGULAR:
-        raise lsq.SchoenbergWhitneyError(-1, t[0], t[-1])
-    if verdict != kernels.REFIT_OK:
+        K, rhs, sol, prob.u, prob.targets, t, kf, cf, unit)
+    if verdict:
+        if verdict == kernels.REFIT_SINGULAR:
+            raise lsq.SchoenbergWhitneyError(-1, t[0], t[-1])
         return None
     curve = NurbsCurve._trusted(DEGREE, t, V, H)
     if writable:
-        curve.__dict__["_rounded"] = (qz, NurbsCurve._trusted(DEGREE, tq, Vq, Hq))
+        curve.__dict__["_rounded"] = (prob.quantizer, NurbsCurve._trusted(DEGREE, tq, Vq, Hq))
     return curve
 
 
-_NO_TANGENT = {d: np.zeros(d) for d in range(2, kernels.MAX_DIM + 1)}
 try:  # the gufunc behind np.linalg.solve (numpy 1.x and 2.x)
     from numpy.linalg import _umath_linalg
     _solve_gufunc = _umath_linalg.solve

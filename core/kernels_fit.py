@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import jit
+from .jit import inline, jit
 from .kernels_spline import (_combine4, _cubic_levels, _d12_into, _dot, _find_interval,
                              _maximum, _norm_diff, _pos, _s1_cross2, _segdist, _clipped)
 
@@ -226,3 +226,122 @@ def within_between(t, c, k, us, ref, tangent, limit):
         if not np.sqrt(acc) <= limit:
             return False
     return True
+
+
+_TINY = 2.2250738585072014e-308  # the smallest normal float64
+_SURE = 1e-12  # relative margin of a curvature verdict taken with libm's power
+
+
+@inline
+def _kappa_sure(s1, cross2, allow):
+    """The verdict ``curvature <= allow`` of :func:`guards_finish` for one sample without
+    numpy's power: ``(verdict, sure)``. The curvature ``sqrt(cross2) / s1 ** 1.5`` is taken
+    with libm's power, which differs from numpy's (SIMD) power by a few ulp at most; the
+    verdict is sure where the curvature is finite and more than :data:`_SURE` (relative)
+    away from ``allow``, and ``s1 = 0`` (curvature 0) is sure anyway."""
+    if s1 == 0.0:
+        return 0.0 <= allow, True
+    if not (s1 > 0.0 and s1 < np.inf and cross2 == cross2 and cross2 < np.inf):
+        return False, False
+    p = s1 ** 1.5
+    if not p >= _TINY or p == np.inf:
+        return False, False
+    kq = np.sqrt(cross2) / p
+    if abs(kq - allow) <= _SURE * abs(allow):
+        return False, False
+    return kq <= allow, True
+
+
+@jit
+def guards_sure(t, c, k, pts, uf, bow_check, kappa_check, allowance, kappa_allow):
+    """:meth:`_RegionProblem.guards` in one call where its curvature verdicts are sure
+    without numpy's power (:func:`_kappa_sure`): the bow at 1/4, 1/2, 3/4 of each parameter
+    gap as :func:`guards_raw` takes it; the curvature at 0, 1/2, 1 of the gap, with C' and
+    C'' at each foot parameter computed once for the two gaps it ends (the same parameter
+    gives the same floats) and the middle sample's position shared with the bow. Returns
+    ``(out, sure)``: ``out`` is :func:`guards_finish`'s result where ``sure``; where not
+    (a curvature within 1e-12 of ``kappa_allow``, or not finite) the caller takes the
+    three-stage path with numpy's power."""
+    m, d = pts.shape
+    ns = m - 1
+    lo_d = t[3]
+    hi_d = t[t.size - 4]
+    out = np.empty(max(ns, 0))
+    buf = np.empty((3, d))
+    hint = 3
+    xp = np.empty(m)
+    s1p = np.empty(m)
+    crp = np.empty(m)
+    if kappa_check:  # C', C'' at each foot parameter (clipped), for the gap ends
+        for i in range(m):
+            x = _clipped(uf[i], lo_d, hi_d)
+            xp[i] = x
+            ell = _find_interval(t, 3, x, hint)
+            if ell >= 0:
+                hint = ell
+                _d12_into(t, c, x, ell, d, buf, 1, 2)
+                s1p[i], crp[i] = _s1_cross2(buf, 1, 2, d)
+            else:
+                s1p[i] = np.nan
+                crp[i] = np.nan
+    for i in range(ns):
+        lo = uf[i]
+        gap = uf[i + 1] - lo
+        v = 0.0
+        kv = True
+        # the middle sample: its position (bow) and C', C'' (curvature) from one evaluation
+        xm = _clipped(lo + 0.5 * gap, lo_d, hi_d)
+        ellm = _find_interval(t, 3, xm, hint)
+        if ellm >= 0:
+            hint = ellm
+            bb = _cubic_levels(t, ellm, xm)
+            _combine4(c, ellm - 3, d, bb[0], bb[1], bb[2], bb[3], buf, 0)
+            if kappa_check:
+                _combine4(c, ellm - 3, d, bb[4], bb[5], bb[6], bb[7], buf, 1)
+                _combine4(c, ellm - 3, d, bb[8], bb[9], bb[10], bb[11], buf, 2)
+                s1m, crm = _s1_cross2(buf, 1, 2, d)
+            dm = _segdist(buf, 0, pts, i, d)
+        else:
+            s1m, crm = np.nan, np.nan
+            dm = np.nan
+        if bow_check:
+            worst = 0.0
+            for q in range(3):
+                if q == 1:
+                    dq = dm
+                else:
+                    x = _clipped(lo + (0.25 if q == 0 else 0.75) * gap, lo_d, hi_d)
+                    ell = _find_interval(t, 3, x, hint)
+                    if ell >= 0:
+                        hint = ell
+                        _pos(t, c, x, ell, d, buf, 0)
+                        dq = _segdist(buf, 0, pts, i, d)
+                    else:
+                        dq = np.nan
+                worst = dq if q == 0 else _maximum(worst, dq)
+            v = worst - allowance[i]
+        if kappa_check:
+            for q in range(3):
+                if q == 1:
+                    s1q, crq = s1m, crm
+                else:
+                    x = _clipped(lo + (0.0 if q == 0 else 1.0) * gap, lo_d, hi_d)
+                    j = i if q == 0 else i + 1
+                    if x == xp[j] and x != 0.0:  # the foot parameter's own C', C''
+                        s1q, crq = s1p[j], crp[j]
+                    else:
+                        ell = _find_interval(t, 3, x, hint)
+                        if ell >= 0:
+                            hint = ell
+                            _d12_into(t, c, x, ell, d, buf, 1, 2)
+                            s1q, crq = _s1_cross2(buf, 1, 2, d)
+                        else:
+                            s1q, crq = np.nan, np.nan
+                ok, sure = _kappa_sure(s1q, crq, kappa_allow)
+                if not sure:
+                    return out, False
+                kv = kv and ok
+            if not kv:
+                v = _maximum(v, 1e-12)
+        out[i] = np.inf if v != v else v
+    return out, True

@@ -225,10 +225,16 @@ def refit_finish(K, rhs, sol, u, q, t, kf, cf, unit):
     (``kf``), control points ``np.round(V / unit, decimals) * unit`` (``cf``). Returns
     ``(verdict, V, H, tq, Vq, Hq, written)``: ``H``/``Hq`` the homogeneous coefficients
     (``[V | 1]``) of the curve and of its rounding, ``written`` False where the rounded knots
-    leave no domain (the caller's rounding then fails as it always did)."""
+    leave no domain (the caller's rounding then fails as it always did). A ``sol`` that is
+    not finite is :data:`REFIT_SINGULAR` (as :func:`~nurbspost.core.lsq._solve_refined`
+    raises)."""
     nk, d = rhs.shape
     n = t.size - 4
     none = np.empty((0, d))
+    for i in range(nk):  # _solve_refined: a solution that is not finite is singular
+        for j in range(d):
+            if not np.isfinite(sol[i, j]):
+                return REFIT_SINGULAR, none, none, t, none, none, False
     rmax = 0.0
     for i in range(nk):
         for j in range(d):

@@ -275,3 +275,39 @@ def test_refit_finish_leaves_refinement_and_singular_systems_to_numpy():
     bad = sol.copy()
     bad[0, 1] = np.inf
     assert kernels.refit_finish(K, rhs, bad, *args)[0] != kernels.REFIT_OK
+
+
+def test_one_call_guards_match_the_numpy_code_and_defer_near_ties(numpy_path):
+    """kernels.guards_sure (bow and curvature guards in one call, curvature verdicts by
+    libm's power with a margin): the numpy code's array where it is sure; a curvature
+    within the margin of kappa_allow is left to the three-stage path (numpy's power)."""
+    from nurbspost.core.curve import curvature_of
+    from nurbspost.core.lsq import SchoenbergWhitneyError
+
+    rng = np.random.default_rng(21)
+    seen = {"sure": 0, "deferred": 0, "marked": 0}
+    for trial in range(40):
+        prob = _problem(rng, m=int(rng.integers(12, 160)), d=int(rng.integers(2, 4)))
+        a, b = prob.u[0], prob.u[-1]
+        nk = int(rng.integers(1, max(2, len(prob.u) // 8)))
+        t = clamped_knots(np.unique(np.round(np.sort(rng.uniform(a, b, nk)), 4)), a, b)
+        try:
+            written = prob.quantizer.curve(lsq_spline(prob.u, prob.targets, t, 3))
+        except SchoenbergWhitneyError:
+            continue
+        uf = prob.foot_points(written)[1]
+        h = np.diff(uf)
+        kap = np.maximum.reduce([curvature_of(written(uf[:-1] + f * h, 1), written(uf[:-1] + f * h, 2))
+                                 for f in (0.0, 0.5, 1.0)])
+        # a limit some segments exceed; every third trial exactly one segment's curvature
+        prob.kappa_allow = float(kap[len(kap) // 2] if trial % 3 == 0 else np.median(kap) * 1.3)
+        prob.bow_check = trial % 5 != 4
+        prob.guards(written, uf)                      # fills the bow allowance
+        allowance = prob._allowance if prob.bow_check else np.zeros(len(uf) - 1)
+        _, sure = kernels.guards_sure(*written.kernel_tck(), prob.points, uf, prob.bow_check,
+                                      True, allowance, prob.kappa_allow)
+        seen["sure" if sure else "deferred"] += 1
+        got = prob.guards(written, uf)
+        assert np.array_equal(got, numpy_path(lambda: prob.guards(written, uf))), trial
+        seen["marked"] += int(np.any(got == 1e-12) or np.any(kap > prob.kappa_allow))
+    assert seen["sure"] > 10 and seen["deferred"] > 5 and seen["marked"] > 10, seen
