@@ -21,6 +21,12 @@ fitted across them (the lines stay as written):
   changes are unanchored after it; a ``/`` block with an ``F`` or a modal G word leaves the feed
   or that mode undecided (the interpreter's ``undecided`` set) until a block without ``/``
   states it again, and no move is fitted while anything is undecided.
+* **Controller-language lines** (Sinumerik ``CYCLE832(..)``, ``T="EM6"``, ``R1=5``,
+  ``X=R1``, ``G0 SUPA Z0``, ``IF .. GOTOF``, labels; :class:`~.tokens.LanguageLine`): kept as
+  written, read like a command (every axis unanchored after them). Their plain motion word
+  (``G0``, ``G1``..) sets the motion mode; any other G word, or a feed, leaves its mode or the
+  feed undecided as a ``/`` block does. ``MCALL name(..)`` (Sinumerik's modal call, like
+  ``G66``) makes every move a cycle call until a bare ``MCALL``.
 * **Unanchored axes**: at the start of a program the position is an assumption (the reader
   starts at 0), and after the blocks above it is the reader's guess (the position before the
   call, the ``/`` block run). An axis is *anchored* again once an absolute (G90) word or G92
@@ -39,10 +45,10 @@ import re
 from .modal import _GROUP
 from .source import file_byte_chunks
 
-CALL_M = frozenset({"M6", "M97", "M98", "M99", "M198"})
-"""M codes that call or return from a subprogram (Fanuc, Haas ``M97`` local call), and the
-tool change ``M6``, a macro on most controls (Fanuc O9001 and the like move Z to a change
-position)."""
+CALL_M = frozenset({"M6", "M17", "M97", "M98", "M99", "M198"})
+"""M codes that call or return from a subprogram (Fanuc, Haas ``M97`` local call, Sinumerik
+``M17`` return), and the tool change ``M6``, a macro on most controls (Fanuc O9001 and the like
+move Z to a change position)."""
 CALL_G = frozenset({"G65"})
 """Macro calls (Fanuc custom macro B)."""
 MACRO_MODAL_ON, MACRO_MODAL_OFF = "G66", "G67"
@@ -94,9 +100,11 @@ def is_target(params, targets) -> bool:
 
 def is_call(gcodes, mcodes, params) -> bool:
     """Whether a block calls or returns from a subprogram or macro, or starts a program
-    (``O`` number): every axis is unanchored after it."""
+    (``O`` number): every axis is unanchored after it. A block whose only code is an ``L``
+    number is a Sinumerik subprogram call (``L100``, ``L100 P2``)."""
     return bool(CALL_G.intersection(gcodes) or "O" in params
-                or (mcodes and not CALL_M.isdisjoint(mcodes)))
+                or (mcodes and not CALL_M.isdisjoint(mcodes))
+                or ("L" in params and not gcodes and not mcodes))
 
 
 def moves_unanchored(relative, cur, new) -> bool:
@@ -107,6 +115,33 @@ def moves_unanchored(relative, cur, new) -> bool:
         if a != b and (a == a or b == b):
             return True
     return False
+
+
+def language_modes(it, line, state) -> None:
+    """Apply a controller-language line (:class:`~.tokens.LanguageLine`) to the interpreter
+    ``it`` and the block's modal ``state``: ``MCALL`` with a cycle switches modal calls on
+    (the ``"macro"`` transform, as ``G66``), a bare ``MCALL`` off; a motion G word sets the
+    motion mode; other known G words whose mode differs and any feed leave their mode (or the
+    feed) undecided: nothing is fitted until a plain block states it (unknown G words have no
+    lasting effect, as on a plain line)."""
+    if line.keyword == "MCALL":
+        if line.rest:
+            it.transform.add("macro")
+        else:
+            it.transform.discard("macro")
+    for g in line.gcodes:
+        grp = _GROUP.get(g)
+        if grp == "motion" and g in _LANGUAGE_MOTION:
+            state.motion = g
+        elif grp is None:
+            continue             # a code the reader does not know: as on a plain line
+        elif getattr(state, grp, None) != g:
+            it.undecided.add(grp)
+    if line.feed:
+        it.undecided.add("feed")
+
+
+_LANGUAGE_MOTION = frozenset({"G0", "G1", "G2", "G3"})
 
 
 def unanchor_after(it, tk, gcodes, params, cur, new, state, f_word) -> None:

@@ -6,7 +6,7 @@ not take (moved here unchanged to keep one idea per file)."""
 from __future__ import annotations
 
 from .elements import _line
-from .flow import (MACRO_MODAL_OFF, MACRO_MODAL_ON, is_call, is_target, moves_unanchored,
+from .flow import (MACRO_MODAL_OFF, MACRO_MODAL_ON, is_call, language_modes, is_target, moves_unanchored,
                    unanchor_after)
 from .modal import (_ARC_LETTERS, _AXIS_CONSUMING, _BASIC, _CYCLES, _GROUP, _NAN, _OTHER_MOTION,
                     _PROGRAM_END, _TRANSFORM_ON)
@@ -39,6 +39,8 @@ class GeneralPathMixin:
             if tk.opaque and not self.ended and not tk.tape:
                 # control flow, a command: where the tool is afterwards is not known
                 self.relative.update(range(6))
+                if tk.language is not None:
+                    language_modes(self, tk.language, ns)
             return (Block(idx, line_no, text_i, words, comments, ns, pos, pos, None, None, False,
                           None), cur, known)
         if self.curve is not None:

@@ -226,7 +226,8 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
             if (bad is not False or mcodes is not None or state.motion not in FAST_MODES
                     or (gcodes is not None and (len(gcodes) != 1 or gcodes[0] not in FAST_MODES))
                     or undecided or (params is not None and (
-                        "O" in params or (targets and is_target(params, targets))))):
+                        "O" in params or "L" in params
+                        or (targets and is_target(params, targets))))):
                 # rare constructs, lenient cases and errors: the general path
                 if bad or (mcodes is not None and not _MESSAGE_M.isdisjoint(mcodes)):
                     # M117 free text too; dialect line readers are asked first (slow path)

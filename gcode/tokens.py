@@ -101,7 +101,7 @@ class _Tokens:
     """Result of the careful (slow) tokenizer."""
 
     __slots__ = ("words", "comments", "gcodes", "mcodes", "axes", "params", "simple",
-                 "block_delete", "opaque", "lead", "tape")
+                 "block_delete", "opaque", "lead", "tape", "language")
 
     def __init__(self):
         self.words = []
@@ -115,9 +115,57 @@ class _Tokens:
         self.opaque = False
         self.lead = None          # letter of the first word other than N
         self.tape = False         # '%' or end-of-file mark: opaque, but no control flow
+        self.language = None      # a controller-language line: :class:`LanguageLine`
 
 
 _EXTENDED = re.compile(r"\s*[A-Z_][A-Z0-9_]{3,}(?=[\s;]|$)")   # Klipper-style commands
+# Sinumerik ``X=10``, ``F=1000``: an address, '=', a plain number is the word ``X10``
+_ASSIGNED_NUMBER = re.compile(
+    r"(?<![A-Za-z0-9_.])([A-Za-z])\s*=\s*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+))(?=[\s;(]|$)")
+_STRING = re.compile(r'"[^"]*"?')
+_LANG_G = re.compile(r"(?<![A-Za-z0-9_.])[Gg]\s*([0-9]+(?:\.[0-9]+)?)(?![A-Za-z0-9_.])")
+_LANG_F = re.compile(r"(?<![A-Za-z0-9_.])[Ff](?=\s*[=0-9.+-])")
+_LANG_KEYWORD = re.compile(r"\s*(?:[Nn]\s*[0-9]+\s*)?([A-Za-z_][A-Za-z0-9_]+)")
+
+
+@dataclass(frozen=True, slots=True)
+class LanguageLine:
+    """What the reader keeps of a line in a controller's programming language (Sinumerik
+    ``CYCLE832(..)``, ``T="EM6"``, ``MSG("..")``, ``R1=5``, ``X=R1``, ``G0 SUPA Z0``, ``IF ..
+    GOTOF``, labels ``LBL1:``): the line is passed through as written and the reader does not
+    follow it (every axis unanchored after it, :mod:`.flow`). ``gcodes``: its plain G words
+    (their modes are applied or left undecided), ``feed``: whether it sets the feed,
+    ``keyword``: its first name (``MCALL`` switches modal cycle calls), ``rest``: whether
+    anything follows the keyword."""
+
+    gcodes: tuple
+    feed: bool
+    keyword: str | None
+    rest: bool
+
+
+def _language_start(s: str, m) -> bool:
+    """Whether the letter of token ``m`` (a letter without a number) starts a
+    controller-language construct: a name in capitals (``SOFT``, ``CYCLE832``, ``MSG``,
+    ``IF``; CAM systems write Sinumerik code in capitals, and a lower-case run such as
+    ``X1 abc`` stays an error), an assignment or a string (``T="EM6"``, ``X=R1``)."""
+    nxt = s[m.start() + 1:m.start() + 2]
+    if s[m.start()].isupper() and (nxt.isupper() or nxt == "_"):
+        return True
+    return s[m.end():m.end() + 1] in ('=', '"')
+
+
+def _language_line(s: str) -> LanguageLine:
+    bare = _STRING.sub('""', s)
+    i = bare.find(";")
+    if i >= 0:
+        bare = bare[:i]
+    bare = re.sub(r"\([^)]*\)", lambda m: m.group(0) if "," in m.group(0) else "", bare)
+    gcodes = tuple(_canon("G", float(g)) for g in _LANG_G.findall(bare))
+    k = _LANG_KEYWORD.match(bare)
+    keyword = k.group(1).upper() if k else None
+    rest = bool(k and bare[k.end():].strip())
+    return LanguageLine(gcodes, bool(_LANG_F.search(bare)), keyword, rest)
 _MESSAGE_M = {"M117", "M118", "M23", "M28", "M32", "M928"}     # M codes taking free text
 
 
@@ -173,8 +221,11 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
         if st[:1].isdigit():          # Fanuc block delete levels /1../9
             st = st[1:]
         s = st
+    if "=" in s:
+        s = _ASSIGNED_NUMBER.sub(r"\1\2", s)
     if _EXTENDED.match(s) and not _TOKEN.match(s.lstrip()).group(2):
         out.opaque = True
+        out.language = _language_line(s)
         i = s.find(";")
         if i >= 0:
             if s[i + 1:].strip():  # a bare ';' (Fanuc end-of-block mark) is no comment
@@ -211,6 +262,8 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
                     if L == "O" or first == "O":
                         out.opaque = True       # o100 sub, o<name> call: control flow
                         break
+                    if _language_start(s, m):
+                        raise _Language
                     if first is not None and (first[0] == "M" or first in ("G28", "G29")):
                         w = Word(L, "", _NAN)
                         v = _NAN
@@ -261,6 +314,8 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
                         out.opaque = True
                     break
                 c = stray
+                if c in '="':
+                    raise _Language                 # R1=5, a string
                 if c in "#[]":
                     fail("parameters and expressions (#, [ ]) are not supported")
                 if c == "(":
@@ -276,6 +331,13 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
         out = _Tokens()
         out.opaque = True
         return out
+    except _Language:
+        block_delete = out.block_delete
+        out = _Tokens()
+        out.opaque = True
+        out.block_delete = block_delete
+        out.language = _language_line(s)
+        return out
     if out.opaque:
         gcodes, mcodes, seen_axes, params = [], [], {}, {}
     else:
@@ -290,4 +352,8 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
 
 class _Opaque(Exception):
     pass
+
+
+class _Language(Exception):
+    """A controller-language construct: the line is kept whole (:class:`LanguageLine`)."""
 

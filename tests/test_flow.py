@@ -155,3 +155,98 @@ def test_reader_paths_agree_with_targets_and_calls():
     assert "N101 " + arc[31] in fittable
     assert "G1 X1 Y1" in fittable          # G91 after absolute moves anchored X and Y again
     assert "X5 Y5" not in fittable and "X6 Y6" in fittable     # after the / block
+
+
+# ---------------------------------------------------------------------------------------------
+# controller-language lines (Sinumerik): passed through, read like commands
+# ---------------------------------------------------------------------------------------------
+SIEMENS_LINES = ['N20 T="EM6" D1', "N60 CYCLE832(0.005,_FINISH,1)", 'N110 MSG("FINISH")',
+                 "N80 SOFT", "R1=5", "N5 DEF REAL R", "IF R1>5 GOTOF LBL1", "LBL1:",
+                 'WORKPIECE(,"",,"BOX",0,0,-50,-80,0,0,100,100)', "TRANS X10", "RET"]
+
+
+@pytest.mark.parametrize("line", SIEMENS_LINES)
+def test_sinumerik_language_lines_pass_through_and_fitting_resumes(tmp_path, line):
+    text = ("G21 G90 G94\nG0 X0 Y0 Z5\n" + line + "\nG1 X20 Y0 Z0 F300\n"
+            + "\n".join(_arc()) + "\nM30\n")
+    out = _fit(tmp_path, text)
+    assert line in out.splitlines()
+    assert out.count("G06.2") >= 1               # the arc after the line is fitted
+    assert verify_texts(text, out, TOL).ok
+
+
+def test_language_line_unanchors_every_axis():
+    # X=R1 moves X to a value the reader cannot know: the first move after it is not fitted
+    # (it changes X, unanchored); fitting resumes once X and Y are stated absolutely
+    text = ("G21 G90 G94\nG1 X20 Y0 Z0 F300\n" + "\n".join(_arc()) + "\n"
+            "G1 X=R1\n" + "\n".join(_arc(a0=0.1)) + "\nM30\n")
+    blocks = read_program(text).blocks
+    k = next(i for i, b in enumerate(blocks) if b.text.startswith("G1 X=R1"))
+    assert not blocks[k].fittable and not blocks[k + 1].fittable
+    assert all(b.fittable for b in blocks[k + 2:-1])
+    plain = read_program(text.replace("G1 X=R1", "G1 X5")).blocks
+    assert plain[k + 1].fittable                 # the same move after a plain X word fits
+
+
+def test_assigned_numbers_read_as_words():
+    prog = read_program("G21 G90\nG1 X=10 Y=-2.5 F=1000\n")
+    b = prog.blocks[1]
+    assert list(b.end[:2]) == [10.0, -2.5] and b.state.feed == 1000.0
+
+
+def test_language_line_feed_or_mode_left_undecided_until_stated(tmp_path):
+    arc = "\n".join(_arc(fmt="X{x:.3f} Y{y:.3f}"))
+    # F=R2: the feed is unknown; nothing is fitted until an F word states it
+    text = "G21 G90 G94\nG1 X20 Y0 Z0 F300\nG1 F=R2\n" + arc + "\nM30\n"
+    assert not any(b.fittable for b in read_program(text).blocks[3:])
+    text2 = "G21 G90 G94\nG1 X20 Y0 Z0 F300\nG1 F=R2\nG1 X20 Y0 F400\n" + arc + "\nM30\n"
+    assert sum(b.fittable for b in read_program(text2).blocks[4:]) > 30
+    # G0 SUPA Z0: the motion mode is G0 afterwards (modal X Y lines are rapids)
+    text3 = "G21 G90 G94\nG1 X20 Y0 Z0 F300\nG0 SUPA Z0\n" + arc + "\nM30\n"
+    blocks = read_program(text3).blocks
+    assert blocks[3].state.motion == "G0" and not any(b.fittable for b in blocks[3:])
+
+
+def test_mcall_makes_moves_cycle_calls_until_bare_mcall(tmp_path):
+    holes = "\n".join(f"X{x:.3f} Y{y:.3f}" for x, y in
+                      (np.c_[20 * np.cos(np.linspace(0, 1.5, 60)),
+                             20 * np.sin(np.linspace(0, 1.5, 60))]))
+    text = ("G21 G90 G94\nG0 X20 Y0 Z5\nG1 F300\nMCALL CYCLE81(10,0,2,-5)\n" + holes
+            + "\nMCALL\nG1 X20 Y0 Z0\n" + "\n".join(_arc()) + "\nM30\n")
+    out = _fit(tmp_path, text)
+    lines = out.splitlines()
+    k = lines.index("MCALL")
+    assert "G06.2" not in "\n".join(lines[:k])   # the drilling positions stay
+    assert "G06.2" in "\n".join(lines[k:])       # after the bare MCALL the arc fits
+    assert verify_texts(text, out, TOL).ok
+
+
+def test_bare_l_number_is_a_sinumerik_call():
+    text = ("G21 G90 G94\nG1 X20 Y0 Z0 F300\n" + "\n".join(_arc()) + "\n"
+            "L100\n" + "\n".join(_arc(a0=0.1)) + "\nM30\n")
+    blocks = read_program(text).blocks
+    k = next(i for i, b in enumerate(blocks) if b.text.startswith("L100"))
+    assert not blocks[k + 1].fittable
+    plain = read_program(text.replace("L100", "(L100)")).blocks
+    assert plain[k + 1].fittable
+
+
+def test_malformed_lines_still_errors():
+    from nurbspost.core.errors import InputError
+    for bad in ("G1 X-\n", "G1 X1 #1\n", "G1 X1 @\n", "G1 X1.2.3\n"):
+        with pytest.raises(InputError):
+            read_program(bad)
+
+
+@pytest.mark.parametrize("fmt", ["g06.2", "g5", "g5.2", "bspline"])
+def test_classic_mac_line_endings_kept_in_every_format(tmp_path, fmt):
+    # a CR-only file: every output line ends with the program's own '\r' (qa finding, session 5)
+    text = "G21 G90 G94\rG1 X20 Y0 Z0 F300\r" + "\r".join(_arc()) + "\rM30\r"
+    src = tmp_path / "mac.nc"
+    src.write_bytes(text.encode())
+    out = tmp_path / "out.nc"
+    fit_path(str(src), str(out), FitOptions(tol=TOL, format=fmt))
+    data = out.read_bytes().decode()
+    assert "\n" not in data and data.endswith("M30\r")
+    assert len(data.split("\r")) < len(text.split("\r"))     # something was fitted
+    assert verify_texts(text, data, TOL).ok
