@@ -256,17 +256,19 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
                         fail(f"number out of range in {_run_around(s, m.start())!r}")
                     w = Word(L, num, v)
                 if first is None and L != "N":
+                    if not num and L != "O" and _language_start(s, m):
+                        raise _Language         # the line starts with a name: MSG(..), IF ..
                     first = "O" if L == "O" else (_canon(L, v) if num else L)
                     out.lead = L
                 if not num:
                     if L == "O" or first == "O":
                         out.opaque = True       # o100 sub, o<name> call: control flow
                         break
-                    if _language_start(s, m):
-                        raise _Language
                     if first is not None and (first[0] == "M" or first in ("G28", "G29")):
                         w = Word(L, "", _NAN)
                         v = _NAN
+                    elif _language_start(s, m):
+                        raise _Language
                     else:
                         fail(f"{L} word without a number in {_run_around(s, m.start())!r}")
                 out.words.append(w)
