@@ -55,7 +55,7 @@ def fit_command(input, output, tol, contour_tol, fmt, feed, method, parameters, 
     if input.lower().endswith(".dxf"):
         if fmt != "g06.2":
             raise click.UsageError("a DXF input can only be written as --format g06.2")
-        text, summary = dxf_program(input, feed)
+        text, summary = dxf_program(input, feed, tol)
         write_output(output, [text])
         if report:
             write_output(report, [json.dumps(summary, indent=2, sort_keys=True) + "\n"])

@@ -111,15 +111,21 @@ program back gives the drawing's knots, control points and weights to 1e-9."""
 
 
 def path_program(paths, *, units: str = "G21", feed_mm_min: float = 1000.0, source: str = "",
-                 safe_z: float | None = None) -> list[str]:
+                 safe_z: float | None = None, decimals: int | None = None,
+                 curve_decimals=None) -> list[str]:
     """A program (lines without endings) that runs the drawing's paths as they are: NURBS as
-    G06.2 with exact numbers (:data:`EXACT_DECIMALS`), lines as G01, XY-plane arcs as G02/G03
-    (I J incremental), each path reached by a G00."""
+    G06.2, lines as G01, XY-plane arcs as G02/G03 (I J incremental), each path reached by a
+    G00. Coordinates with ``decimals`` (None: exact numbers, :data:`EXACT_DECIMALS`, for a
+    reference); ``curve_decimals`` maps ``id(curve)`` to the ``(decimals, knot_decimals,
+    weight_decimals)`` its numbers were rounded to (default: ``decimals``, 4, 4)."""
     from ..core.path import Arc, Line
 
     unit, dec = units_scale(units)
+    exact = decimals is None
+    places = EXACT_DECIMALS if exact else decimals
+    curve_decimals = curve_decimals or {}
 
-    def xyz(p, d=dec):
+    def xyz(p, d=places):
         return " ".join(a + format_number(v, d) for a, v in zip("XYZ", np.asarray(p)[:3] / unit))
 
     out = ["%", "O0001", f"({source})" if source else "(nurbspost)", f"{units} G90 G17 G94"]
@@ -128,22 +134,25 @@ def path_program(paths, *, units: str = "G21", feed_mm_min: float = 1000.0, sour
         start = path[0].start
         if safe_z is not None:
             out.append("G00 Z" + format_number(safe_z / unit, dec))
-        out.append("G00 " + xyz(start, EXACT_DECIMALS))
+        out.append("G00 " + xyz(start))
         first = True
         for el in path:
             f = (" " + feed) if first else ""
             if isinstance(el, NurbsCurve):
-                lines = g06_2_blocks(el, units=units, decimals=EXACT_DECIMALS,
-                                     knot_decimals=EXACT_DECIMALS, weight_decimals=EXACT_DECIMALS)
+                cd, kd, wd = ((EXACT_DECIMALS,) * 3 if exact
+                              else curve_decimals.get(id(el), (places, 4, 4)))
+                lines = g06_2_blocks(el, units=units, decimals=cd, knot_decimals=kd,
+                                     weight_decimals=wd)
                 out.append(lines[0] + f)
                 out.extend(lines[1:])
                 out.append("G01")
             elif isinstance(el, Line):
-                out.append("G01 " + xyz(el.end, EXACT_DECIMALS) + f)
+                out.append("G01 " + xyz(el.end) + f)
             elif isinstance(el, Arc) and el.plane == "G17" and el.turns == 0:
                 ij = (el.center[:2] - el.start[:2]) / unit
-                out.append(("G02 " if el.clockwise else "G03 ") + xyz(el.end, EXACT_DECIMALS)
-                           + f" I{format_number(ij[0], EXACT_DECIMALS)} J{format_number(ij[1], EXACT_DECIMALS)}" + f)
+                out.append(("G02 " if el.clockwise else "G03 ") + xyz(el.end)
+                           + f" I{format_number(ij[0], places)} J{format_number(ij[1], places)}"
+                           + f)
             else:
                 raise ValueError(f"cannot write {type(el).__name__} in plane {getattr(el, 'plane', '?')}")
             first = False

@@ -139,7 +139,7 @@ def fit_file(input: str, output: str = "-", *, report: str | None = None,
         if format != "g06.2":
             raise OptionError("--format", "a DXF input can only be written as --format g06.2")
         fit_options(tol, contour_tol, **options)  # the same checks of the options
-        text, summary = dxf_program(input, feed)
+        text, summary = dxf_program(input, feed, tol)
         write_atomic(output, [text])
         if report:
             write_atomic(report, [json.dumps(summary, indent=2, sort_keys=True) + "\n"])

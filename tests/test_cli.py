@@ -118,23 +118,35 @@ DXF_DATA = os.path.join(os.path.dirname(__file__), "data", "dxf")
 
 @pytest.mark.parametrize("name", ["dxfparser__arcs-as-splines.dxf", "dxfparser__splines.dxf",
                                   "ezdxf__no_layouts.dxf"])
-def test_dxf_to_g06_2_is_exact(tmp_path, name):
+def test_dxf_to_g06_2_as_drawn_at_controller_precision(tmp_path, name):
+    # the drawing's own splines (degree, control points, weights up to rounding), every word
+    # at most 8 digits, coordinates at 3 decimals (a spline up to 5), and every point of the
+    # drawn curve within tol/2 of the written one (dense samples against a 0.01 um polyline)
+    import re
+
     from nurbspost.core.curve import NurbsCurve
+    from nurbspost.core.distance import path_polylines, points_to_polylines
     from nurbspost.dxf.reader import read_dxf
 
     src = os.path.join(DXF_DATA, name)
     out = tmp_path / "out.nc"
-    r = run(["fit", src, "-o", str(out), "-q"])
+    r = run(["fit", src, "-o", str(out), "-q", "--tol", "0.005"])
     assert r.exit_code == 0, r.output
+    text = out.read_text()
+    for word in re.findall(r"[A-Z]([-+]?[0-9.]+)", text):
+        assert len(word.replace("-", "").replace(".", "")) <= 8, word
+    for coord in re.findall(r"[XYZIJ][-+]?[0-9]*\.([0-9]*)", text):
+        assert len(coord) <= 5, coord
     want = [e for e in read_dxf(src).elements if isinstance(e, NurbsCurve)]
-    got = [b.element for b in read_program(out.read_text(), "out").blocks
+    got = [b.element for b in read_program(text, "out").blocks
            if isinstance(b.element, NurbsCurve)]
     assert len(got) == len(want) > 0
     for a, b in zip(want, got):
-        assert a.degree == b.degree
-        assert np.abs(a.knots - b.knots).max() < 1e-9
-        assert np.abs(a.control_points - b.control_points).max() < 1e-9
-        assert np.abs(a.weights - b.weights).max() < 1e-9
+        assert a.degree == b.degree and a.n_control == b.n_control
+        assert np.abs(a.control_points - b.control_points).max() <= 0.5e-3 * 1.001
+        lo, hi = a.domain
+        pts = a(np.linspace(lo, hi, 4001))
+        assert points_to_polylines(pts, path_polylines([b], 1e-5)).max() <= 0.0025 + 1e-5
 
 
 def test_fitted_program_as_dxf_overlay(tmp_path, helix_program):
