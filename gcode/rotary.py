@@ -129,7 +129,8 @@ def find_tool_chains(program, *, five_axis_nurbs: bool = False, g93_to_g94: bool
     i = 0
     while i < n:
         b = blocks[i]
-        if not (_eligible(b) and (_has_rotary(b) or b.fittable)):
+        g93_xyz = g93_to_g94 and b.state.feed_mode == "G93"
+        if not (_eligible(b) and (_has_rotary(b) or b.fittable or g93_xyz)):
             i += 1
             continue
         mode = b.state.feed_mode
@@ -146,7 +147,9 @@ def find_tool_chains(program, *, five_axis_nurbs: bool = False, g93_to_g94: bool
         runs = _constant_feed_runs(blocks, i, last) if (mode == "G93" and g93_to_g94) \
             else [(i, last)]
         for a, z in runs:
-            if any(_has_rotary(x) for x in blocks[a:z + 1]):
+            # a G93 chain without rotary words too: --g93-to-g94 writes it in G94 as a
+            # three-axis chain when its implied feed is constant
+            if (mode == "G93" and g93_to_g94) or any(_has_rotary(x) for x in blocks[a:z + 1]):
                 out.append(_decide(program, a, z, mode, feed, five_axis_nurbs, g93_to_g94,
                                    min_points))
         i = j

@@ -239,6 +239,8 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
                 break
             if type(item) is not ChainRun:
                 if whole_on_rotary and (_has_rotary_move(item) or
+                                        (options.g93_to_g94 and item.motion == "G1"
+                                         and item.state.feed_mode == "G93") or
                                         (dout is not None and _states_vector(item.text))):
                     raise NeedsWholeProgram(item.line_no)
                 res.input_lines += 1

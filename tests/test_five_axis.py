@@ -10,7 +10,7 @@ import pytest
 from nurbspost.core.errors import FitCheckError  # noqa: F401  (the self-check's error)
 from nurbspost.core.rotary import ToolPathCurve
 from nurbspost.gcode.reader import read_program
-from nurbspost.pipeline.fit import fit_program
+from nurbspost.pipeline.fit import fit_path, fit_program
 from nurbspost.pipeline.options import FitOptions
 from nurbspost.pipeline.verify import verify_texts
 
@@ -108,6 +108,27 @@ def test_g93_constant_implied_feed():
     k = out.index("G93 G01")
     assert fitted.blocks[k].motion == "BSPLINE" and fitted.blocks[k].state.feed_mode == "G93"
     assert verify_texts(text, bs.text, 0.005).ok
+
+
+def test_g93_three_axis_chain_converted_too(tmp_path):
+    """A 3-axis post that writes G93 everywhere (no rotary words): --g93-to-g94 converts its
+    constant-implied-feed chain as it does a tool chain's (qa s5 finding 4), in the streamed
+    path too; without the flag it stays as written."""
+    pts = adaptive_samples(0.002)[:120, :3]
+    lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    lines = ["G21 G90 G94", "G00 X{:.3f} Y{:.3f} Z{:.3f}".format(*pts[0]), "G93"]
+    lines += ["G01 X{:.3f} Y{:.3f} Z{:.3f}".format(*p) + f" F{1500.0 / L:.4f}"
+              for p, L in zip(pts[1:], lengths)]
+    text = "\n".join(lines + ["G94", "M30"]) + "\n"
+    assert _fit(text).text == text
+    run = _fit(text, g93_to_g94=True)
+    assert len(run.text.splitlines()) * 3 <= len(text.splitlines())
+    assert "G93 G01" in run.text and " F1500" in run.text
+    assert verify_texts(text, run.text, 0.005).ok
+    src, out = tmp_path / "g93.nc", tmp_path / "out.nc"
+    src.write_text(text)
+    fit_path(str(src), str(out), FitOptions(tol=0.005, g93_to_g94=True))
+    assert out.read_text() == run.text
 
 
 def test_g93_plunge_at_another_feed_only_cuts_the_chain():
