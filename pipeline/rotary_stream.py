@@ -56,7 +56,7 @@ from .options import FitOptions
 from .stream import KNOT_DECIMALS, NeedsWholeProgram, _states_vector
 from .stream_state import _NoPhases
 
-SEGMENT = 1 << 14
+SEGMENT = 1 << 12
 """Blocks read before a segment may end (at the next cut, see the module text)."""
 
 
@@ -121,7 +121,7 @@ class _Report:
 
 
 def fit_rotary_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress=None,
-                      phases=None, units=None, regions=None, segment: int = SEGMENT,
+                      phases=None, units=None, regions=None, segment: int | None = None,
                       keep_fits: bool = False) -> tuple[dict, list]:
     """Fit a program with tool chains from its stream of ``blocks`` (the line path's,
     :func:`~nurbspost.gcode.reader.read_blocks`) and ``write(line)`` the output as it is made
@@ -136,6 +136,7 @@ def fit_rotary_blocks(blocks, filename: str, options: FitOptions, write, *, on_p
     from .fit import fit_chains, fit_report
 
     ph = phases or _NoPhases()
+    segment = SEGMENT if segment is None else segment
     acc = _Report([] if regions is None else regions)
     writer = writer_for(options.format, options.tol)
     st = SimpleNamespace(nl=None, stated=None, origin=None, offset=0, fits=[])

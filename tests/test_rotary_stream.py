@@ -128,8 +128,17 @@ def test_fit_path_streams_a_rotary_program(tmp_path, monkeypatch):
     monkeypatch.setattr(pfit, "read_program", refuse)
     monkeypatch.setattr(pfit, "fit_program_whole", refuse)
     monkeypatch.setattr(rotary_stream, "SEGMENT", 50)
+    sizes = []
+    real_report = pfit.fit_report
+
+    def counting(seg, *a):
+        sizes.append(len(seg.blocks))
+        return real_report(seg, *a)
+
+    monkeypatch.setattr(pfit, "fit_report", counting)
     out, rj = tmp_path / "o.nc", tmp_path / "o.json"
     rep = fit_path(str(src), str(out), opts, report=str(rj))
+    assert len(sizes) >= 4 and max(sizes) < len(text.splitlines())   # segments, not whole
     assert out.read_text() == whole.text
     assert rep["tool_chains"] == whole.report["tool_chains"]
     assert _untimed(list(rep["regions"])) == _untimed(whole.report["regions"])
