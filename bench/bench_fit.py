@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Benchmark ``nurbspost fit`` (streamed, with its self-check) and ``verify`` on G-code files.
 
-Per file: lines/s and peak RSS per phase (read, fit, check, write) of the streamed fit
+Per file: lines/s and peak RSS per phase (read: the reader; fit; check: the output read back
+and measured; write: the output lines made and written) of the streamed fit
 (:func:`nurbspost.pipeline.fit.fit_path`), ``verify`` alone on the pair, and as the yardstick a
 bare Python regex tokenisation of the same file measured in the same run (``re.findall`` of the
 words of every line); the ratios to it are printed.

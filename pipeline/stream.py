@@ -338,9 +338,8 @@ def _fit_window(chain: _Chain, final: bool, options: FitOptions, nl: str, write,
     out_blocks = blocks[:cut]
     out_points = points[:cut + 1]
     fit = ChainFit(tuple(pieces))
-    ph.enter("check")
     fit, lines, dev, path_dev = _checked_output(chain, out_blocks, out_points, fit, options, nl,
-                                                res.filename)
+                                                res.filename, ph)
     if not whole:
         progress(cut)
     ph.enter("write")
@@ -404,12 +403,16 @@ def _keep_whole_chain(chain: _Chain, res: StreamResult) -> None:
                      ChainFit(tuple(pieces))))
 
 
-def _checked_output(chain, blocks, points, fit, options, nl, filename):
+def _checked_output(chain, blocks, points, fit, options, nl, filename, ph=None):
     """``(fit, lines, max_point_dev, max_path_dev)``: the window's output lines after the
-    self-check (:mod:`.window_check`; pieces that fail it turned back into G01)."""
+    self-check (:mod:`.window_check`; pieces that fail it turned back into G01). Making the
+    lines is the ``write`` phase of ``ph``, reading them back and measuring the ``check``."""
+    ph = ph or _NoPhases()
     fmt = options.format
+    ph.enter("write")
     lines = list(chain_lines(blocks, points, chain.feed, fit, nl=nl, decimals=chain.decimals,
                              knot_decimals=KNOT_DECIMALS, writer=writer_for(fmt, options.tol)))
+    ph.enter("check")
     if not any(p.curve is not None for p in fit.pieces):   # the output is the blocks themselves
         check_kept(blocks, fit, lines, nl, filename)
         return fit, lines, 0.0, 0.0
