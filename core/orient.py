@@ -40,13 +40,13 @@ stands while the tool turns stay G01 blocks; orientation corners are found as fo
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from .curve import NurbsCurve
-from .fit import ChainFit, FitPiece, Quantizer, fit_chain
-from .rotary import median_knots
+from .fit import ChainFit, Quantizer, fit_chain
+from .rotary import fit_work, median_knots
 
 AXIS_DISTANCE_MM = 100.0
 """``d``: the second curve's points lie this far from the tip along the tool axis (mm). Long,
@@ -287,30 +287,12 @@ def fit_dual_chain(points, vectors, tol: float, angle_tol: float, *,
         if kk < m - 1:
             work.append((kk, kk + 1, "tool turns sharply or at a standing tip"))
         a = kk + 1
-    pieces: list[FitPiece] = []
-    for a, b, what in work:
-        join = "start" if a == 0 else "corner"
-        if what != "fit" or b - a + 1 < min_points:
-            pieces.append(FitPiece(a, b, None, 0.0, join,
-                                   {"cutter_points": b - a + 1,
-                                    "kept_g01": True if what == "fit" else what}))
-            if on_piece:
-                on_piece(b - a + 1)
-            continue
-        fit = fit_chain(pts[a:b + 1], tol, quantizer=q, min_points=min_points, **fit_kw)
-        for p in fit.pieces:
-            stats = dict(p.stats)
-            curve, err = None, 0.0
-            if p.curve is not None:
-                curve, more = carry_axis(p.curve, pts[a + p.start:a + p.end + 1],
-                                         vec[a + p.start:a + p.end + 1], tol, angle_tol, q,
-                                         distance)
-                stats.update(more)
-                if curve is not None:
-                    err = 1e-3 * more["max_tip_error_um"]
-            pieces.append(replace(p, start=a + p.start, end=a + p.end, curve=curve,
-                                  max_error=err, join=p.join if p.start > 0 else join,
-                                  stats=stats))
-            if on_piece:
-                on_piece(p.end - p.start + 1)
-    return ChainFit(tuple(pieces))
+    def fit_range(a, b):
+        return fit_chain(pts[a:b + 1], tol, quantizer=q, min_points=min_points, **fit_kw)
+
+    def carry(p, a):
+        curve, more = carry_axis(p.curve, pts[a + p.start:a + p.end + 1],
+                                 vec[a + p.start:a + p.end + 1], tol, angle_tol, q, distance)
+        return curve, (1e-3 * more["max_tip_error_um"] if curve is not None else 0.0), more
+
+    return fit_work(work, fit_range, carry, min_points, on_piece)

@@ -297,6 +297,31 @@ def fit_tool_chain(points, tol: float, angle_tol: float, *, quantizer: Quantizer
             work.append((kk, kk + 1, "rotary wrap step (> 180 deg)" if big
                          else "tool turns at a standing tip"))
         a = kk + 1
+    def fit_range(a, b):
+        return fit_chain(pts[a:b + 1, :3], tol, method=method, quantizer=q,
+                         parameters=parameters, feed=feed, min_radius=min_radius,
+                         normal_accel=normal_accel, max_shift=max_shift, min_points=min_points,
+                         **({} if contour_tol is None else {"contour_tol": contour_tol}))
+
+    def carry(p, a):
+        curve, more = carry_rotary(p.curve, pts[a + p.start:a + p.end + 1], tol, angle_tol, q,
+                                   rotary_decimals)
+        err = 0.0
+        if curve is not None:
+            err = p.max_error if not more.get("rotary_knots_added") else \
+                1e-3 * more["max_tip_error_um"]
+        return curve, err, more
+
+    return fit_work(work, fit_range, carry, min_points, on_piece)
+
+
+def fit_work(work, fit_range, carry, min_points: int, on_piece=None) -> ChainFit:
+    """The pieces of a chain cut into ``work`` items ``(a, b, what)`` (inclusive point
+    indices): an item ``what == "fit"`` of at least ``min_points`` points is fitted by
+    ``fit_range(a, b)`` (the tip's :class:`ChainFit`), and each of its curves is completed by
+    ``carry(piece, a) -> (curve or None, max_error, stats)`` (the rotary axes, or the tool
+    axis of :mod:`.orient`); any other item stays G01 with ``what`` as the reason. The first
+    piece of an item joins its predecessor at a corner."""
     pieces: list[FitPiece] = []
     for a, b, what in work:
         join = "start" if a == 0 else "corner"
@@ -307,20 +332,15 @@ def fit_tool_chain(points, tol: float, angle_tol: float, *, quantizer: Quantizer
             if on_piece:
                 on_piece(b - a + 1)
             continue
-        fit = fit_chain(pts[a:b + 1, :3], tol, method=method, quantizer=q, parameters=parameters,
-                        feed=feed, min_radius=min_radius, normal_accel=normal_accel,
-                        max_shift=max_shift, min_points=min_points,
-                        **({} if contour_tol is None else {"contour_tol": contour_tol}))
+        fit = fit_range(a, b)
         for p in fit.pieces:
             stats = dict(p.stats)
             curve, err = None, 0.0
             if p.curve is not None:
-                curve, more = carry_rotary(p.curve, pts[a + p.start:a + p.end + 1], tol,
-                                           angle_tol, q, rotary_decimals)
+                curve, err, more = carry(p, a)
                 stats.update(more)
-                if curve is not None:
-                    err = p.max_error if not more.get("rotary_knots_added") else \
-                        1e-3 * more["max_tip_error_um"]
+                if curve is None:
+                    err = 0.0
             pieces.append(replace(p, start=a + p.start, end=a + p.end, curve=curve,
                                   max_error=err, join=p.join if p.start > 0 else join,
                                   stats=stats))
