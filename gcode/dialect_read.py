@@ -26,8 +26,14 @@ which keeps the multi-block state and returns the path elements:
     the :class:`~nurbspost.core.curve.NurbsCurve` as element, from the spline's start to its
     last control point (blocks are never changed after they are read, so streamed reading
     works); its motion is ``"BSPLINE"``, the modal motion after it that G code.
-    Without any ``PL`` the control would choose its own knot spacing, which is not modelled:
-    an error.
+    The block that ends the spline may move on in a line itself (``G1 X.. Y..`` as in the
+    Sinumerik manual's examples; ``G0`` too): its element is then the spline and that line as
+    one NURBS (:func:`spline_and_line`). Without any ``PL`` the manual says the control
+    computes the knot distances itself; the reader takes uniform ones (PL = 1: the 5-axis
+    manual calls PL the knot vector's "non-uniformity"), an assumption for analysis and
+    verification only (such a spline is never refitted: its lines pass through as written).
+    ``PL`` beyond the first ``n - SD`` blocks is ignored (CAM systems that write it on every
+    block).
 """
 
 from __future__ import annotations
@@ -229,13 +235,11 @@ class DialectReader:
         if n < p + 1:
             raise self.error(c["line"], f"BSPLINE of degree {p} needs at least {p + 1} points "
                                         f"(with the start point), got {n}")
-        if not c["pl"]:
-            raise self.error(c["line"], "BSPLINE without PL: the control's own knot spacing is "
-                                        "not modelled")
-        if len(c["pl"]) != n - p:
+        pl = c["pl"] or [1.0] * (n - p)          # no PL: uniform knots (see the module text)
+        if len(pl) < n - p:
             raise self.error(c["line"], f"BSPLINE with {n} points of degree {p} needs PL on the "
-                                        f"first {n - p} points, got {len(c['pl'])}")
-        inner = np.concatenate([[0.0], np.cumsum(c["pl"])])
+                                        f"first {n - p} points, got {len(pl)}")
+        inner = np.concatenate([[0.0], np.cumsum(pl[:n - p])])
         knots = np.concatenate([np.zeros(p), inner, np.full(p, inner[-1])])
         pts = np.array(c["points"])
         try:
@@ -384,10 +388,9 @@ def read_siemens_line(it, idx, line_no, text_i, raw, state, cur, known):
         elif c not in "GMN":
             raise it.error(line_no, f"{c} in a BSPLINE block (X Y Z A B C F N SD PL PW only)")
     if d.bspline is not None and not keyword and codes:
-        # the spline ends here: this block carries it (and must not move itself)
-        if axes or params:
-            raise it.error(line_no, "the block ending a BSPLINE may not move or carry "
-                                    "SD/PL/PW (write the G1 alone)")
+        # the spline ends here: this block carries it (and a G0/G1 move of its own after it)
+        if params:
+            raise it.error(line_no, "the block ending a BSPLINE may not carry SD/PL/PW")
         # G0..G3 end the spline; G90/G91 may ride along (the restated "G91 G01" that
         # returns an incremental chain to G91 after its curves)
         # (and G93/G94: the restated "G93 G01" after a G93 chain written in G94)
@@ -417,6 +420,22 @@ def read_siemens_line(it, idx, line_no, text_i, raw, state, cur, known):
         if getattr(curve, "axes", ""):
             for a, v in zip(curve.axes, curve.rotary_points[-1]):
                 new[3 + "ABC".index(a)] = v
+        if axes:
+            # G1 X.. Y.. after the spline (the Sinumerik manual's own example): the block ends
+            # the spline and then moves in a line; the element is both, joined at the spline's
+            # end (the line as a degree-p segment behind a p-fold knot: exact)
+            if ns.motion not in ("G0", "G1") or getattr(curve, "axes", "") \
+                    or getattr(curve, "axis_points", None) is not None:
+                raise it.error(line_no, "a BSPLINE may be ended by a moving G0 or G1 of a "
+                                        "three-axis spline only (end it with G1 alone)")
+            spline_end = list(new)
+            for c, v in axes.items():
+                i = "XYZABC".index(c)
+                k = sc if i < 3 else 1.0
+                new[i] = v * k if ns.distance == "G90" else spline_end[i] + v * k
+            if any(new[i] != spline_end[i] for i in range(3, 6)):
+                raise it.error(line_no, "a BSPLINE may not be ended by a move of a rotary axis")
+            curve = spline_and_line(curve, np.asarray(new[:3], dtype=float))
         end = _frozen6(new)
         ns.position = end
         return (Block(idx, line_no, text_i, words, tuple(comments), ns, start, end, "BSPLINE",
@@ -457,6 +476,26 @@ def read_siemens_line(it, idx, line_no, text_i, raw, state, cur, known):
     ns.position = end
     return (Block(idx, line_no, text_i, words, tuple(comments), ns, pos, end, "BSPLINE", None,
                   False, f_word), new, True)
+
+
+def spline_and_line(curve: NurbsCurve, point) -> NurbsCurve:
+    """``curve`` followed by the line from its end to ``point`` as one NURBS: the line is a
+    degree-``p`` segment (control points at ``k / p`` of it, weights 1 after the shared end
+    point, so a rational curve's last weight stays and the segment is still the straight line)
+    behind a ``p``-fold knot, its parameter span the line's length."""
+    p = curve.degree
+    a = np.asarray(curve.control_points[-1], dtype=float)
+    b = np.asarray(point, dtype=float)
+    length = float(np.linalg.norm(b - a))
+    if length == 0.0:
+        return curve
+    t = np.asarray(curve.knots, dtype=float)
+    end = t[-1]
+    knots = np.concatenate([t[:-1], np.full(p + 1, end + length)])   # the joint p-fold
+    line = a + (b - a) * (np.arange(1, p + 1)[:, None] / p)
+    pts = np.vstack([curve.control_points, line])
+    w = np.concatenate([curve.weights, np.ones(p)])
+    return NurbsCurve(p, knots, pts, w)
 
 
 def register() -> None:

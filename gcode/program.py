@@ -88,6 +88,8 @@ def output_lines(program, fits: Iterable, *, knot_decimals: int = 4, writer=None
             # blends a corner by the mode in force when the move ending there was read
             lead = next((i for i in range(chain.first - 1, nxt - 1, -1)
                          if blocks[i].motion is not None), chain.first)
+            while lead > nxt and inside_curve(blocks[lead - 1]):
+                lead -= 1           # never between the blocks of a multi-block curve
             for b in blocks[nxt:lead]:
                 yield b.text
             for line in writer.context_lines(state.units):
@@ -109,6 +111,13 @@ def output_lines(program, fits: Iterable, *, knot_decimals: int = 4, writer=None
 
 
 _PATH_HINT = re.compile(r"[Gg]\s*0*6[014]")
+_MULTI_BLOCK = frozenset({"G6.2", "G5.2", "BSPLINE"})
+
+
+def inside_curve(block) -> bool:
+    """Whether ``block`` is inside a multi-block curve (G06.2, G5.2 .. G5.3, Sinumerik
+    BSPLINE) that a later block closes: no line may be written between it and the next."""
+    return block.state.motion in _MULTI_BLOCK and block.element is None
 
 
 def _last_path_statement(blocks, fmt: str, stated: str | None) -> str | None:

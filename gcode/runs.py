@@ -216,11 +216,18 @@ def _split(text: str) -> list:
     return out
 
 
+def _spline_open(it) -> bool:
+    """Whether a dialect's multi-block spline (Sinumerik ``BSPLINE``) is being read: its
+    lines, and the G1 line that ends it, are the line path's."""
+    d = getattr(it, "dialect", None)
+    return d is not None and d.bspline is not None
+
+
 def _run(it, text: str, idx: int):
     """Read the candidate run ``text`` (lines from index ``idx``); returns the next index."""
     lines = None
     m_all = text.count("\n") + (0 if text.endswith("\n") else 1)
-    if m_all < MIN_RUN or it.ended or it.curve is not None or it.transform:
+    if m_all < MIN_RUN or it.ended or it.curve is not None or it.transform or _spline_open(it):
         lines = _split(text)
         yield from it.lines(lines, idx)
         return idx + len(lines)
@@ -273,7 +280,7 @@ def _run(it, text: str, idx: int):
             st = it.state
             # the line path's own fittable rule (G94, G40, ...) for a plain G1 line here
             ok = (not it.ended and it.curve is None and not it.transform and it.known
-                  and not it.undecided and (st.motion == "G1" or has_g[s])
+                  and not it.undecided and not _spline_open(it) and (st.motion == "G1" or has_g[s])
                   and _interp.is_fittable("G1", True, False, False, st, False, None, None))
             stop = e
             rel = [c for c in (_X, _Y, _Z) if c in it.relative]

@@ -19,7 +19,7 @@ window's lines; the restore line follows its last window.
 from __future__ import annotations
 
 from ..gcode.dialects import path_statement, writer_for
-from ..gcode.program import _PATH_HINT
+from ..gcode.program import _PATH_HINT, inside_curve
 
 
 class DialectOutput:
@@ -37,19 +37,21 @@ class DialectOutput:
         self.stated = None
         self.restore = None         # restore lines of the chain being written (context given)
         self.extra = 0
+        self.in_curve = False       # the last block was inside a multi-block curve
 
     def block(self, b) -> None:
         """A block outside the chains."""
         t = b.text
         if _PATH_HINT.search(t):
             self.stated = path_statement(b.words, self.fmt) or self.stated
-        if b.motion is not None:
+        if b.motion is not None and not self.in_curve:
             self.flush()
             self.pending.append(t)
         elif self.pending:
             self.pending.append(t)
         else:
             self.write(t)
+        self.in_curve = inside_curve(b)     # a multi-block curve's lines stay together
 
     def flush(self) -> None:
         for t in self.pending:

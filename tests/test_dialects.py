@@ -17,8 +17,10 @@ from nurbspost.gcode.linuxcnc import g5_2_blocks, g5_blocks, path_blending_line
 from nurbspost.gcode.reader import read_program
 from nurbspost.gcode.siemens import bspline_blocks
 from nurbspost.gcode.verify import feed_elements, verify_programs
-from nurbspost.pipeline.fit import fit_program
+from nurbspost.pipeline.fit import fit_path, fit_program
 from nurbspost.pipeline.options import FitOptions
+from nurbspost.pipeline.hooks import fit_text
+from nurbspost.pipeline.verify import verify_texts
 
 
 def smooth_spline(n=9, z=2.0):
@@ -247,8 +249,10 @@ def test_path_blending_line():
     ("G21 G17\nG0 X0 Y0\nG1 F100\nG5.2 X1 Y1 P1 L4\nX2 Y0 P1\n", "no G5.3"),
     ("G21 G17\nG0 X0 Y0\nG1 F100\nG5.2 X1 Y1 P1 L4\nX2 Y0\nG5.3\n", "positive weight"),
     ("G21 G17\nG0 X0 Y0\nG1 F100\nG5.2 X1 Y1 P1 L4\nX2 Y0 P1\nG5.3\n", "at least 4"),
-    ("G21\nG0 X0 Y0 Z0\nG1 F100\nBSPLINE X1 Y1\nX2 Y0\nX3 Y1\nG1\n", "without PL"),
-    ("G21\nG0 X0 Y0 Z0\nG1 F100\nBSPLINE SD=3 PL=1 X1 Y1\nPL=1 X2 Y0\nX3 Y1\nG1\n", "first 1"),
+    ("G21\nG0 X0 Y0 Z0\nG1 F100\nBSPLINE SD=3 PL=1 X1 Y1\nX2 Y0\nX3 Y1\nX4 Y0\nG1\n",
+     "first 2"),
+    ("G21\nG0 X0 Y0 Z0\nG1 F100\nBSPLINE SD=3 PL=1 X1 Y1\nX2 Y0\nX3 Y1\nG2 X4 Y0\n",
+     "moving G0 or G1"),
     ("G21\nG0 X0 Y0 Z0\nG1 F100\nBSPLINE SD=3 PL=1 X1 Y1 PW=4\nX2 Y0\nX3 Y1\nG1\n", "PW"),
     ("G21\nG0 X0 Y0 Z0\nG1 F100\nBSPLINE SD=3 PL=1 X1 Y1\nX2 Y0 I3\nX3 Y1\nG1\n", "I in a"),
 ])
@@ -415,3 +419,60 @@ def test_linuxcnc_chain_restores_the_programs_own_blending(fmt):
     lines = res.text.splitlines()
     k = lines.index("G64 P0.0012 Q0.0012")
     assert not any(ln.startswith("G64") for ln in lines[k + 1:])
+
+
+# --- Sinumerik BSPLINE as CAM systems and the manual write it ---------------------------------
+def _spline_elements(text):
+    return [b for b in read_program(text, "t.mpf").blocks if b.element is not None
+            and b.motion == "BSPLINE"]
+
+
+def test_bspline_without_pl_reads_uniform_knots_and_extra_pl_is_ignored():
+    base = "G21 G90\nG0 X0 Y0 Z0\nG1 F100\nBSPLINE SD=3 X1 Y1\nX2 Y0\nX3 Y1\nX4 Y0\nG1\n"
+    (b,) = _spline_elements(base)
+    assert b.element.knots.tolist() == [0, 0, 0, 0, 1, 2, 2, 2, 2]
+    every = base.replace("X1 Y1", "PL=1 X1 Y1").replace("X2 Y0", "PL=1 X2 Y0").replace(
+        "X3 Y1", "PL=1 X3 Y1").replace("X4 Y0", "PL=1 X4 Y0")
+    (c,) = _spline_elements(every)
+    assert c.element.knots.tolist() == b.element.knots.tolist()
+
+
+def test_bspline_ended_by_a_moving_g1_is_the_spline_then_the_line():
+    # the Sinumerik manual's example: the G1 block ends the spline and moves on itself
+    alone = ("G21 G90\nG1 X0 Y0 F300 G64\nBSPLINE\nX10 Y20\nX20 Y40\nX50 Y0\nX60 Y-20\n"
+             "X80 Y-10\nG1\nX90 Y0\nM30\n")
+    moving = alone.replace("G1\nX90 Y0\n", "G1 X90 Y0\n")
+    (a,) = _spline_elements(alone)
+    (m,) = _spline_elements(moving)
+    assert list(m.end[:3]) == [90.0, 0.0, 0.0]
+    lo, hi = a.element.domain
+    u = np.linspace(lo, hi, 41)
+    assert np.allclose(m.element(u), a.element(u), atol=1e-12)     # the same spline first
+    s = np.linspace(hi, m.element.domain[1], 11)
+    line = m.element(s)
+    # then the straight line from the spline's end (80, -10) to (90, 0)
+    assert np.allclose(line[:, 1], line[:, 0] - 90.0, atol=1e-12)
+    assert np.all(np.diff(line[:, 0]) > 0) and np.allclose(line[[0, -1], 0], [80.0, 90.0])
+    nxt = read_program(moving.replace("M30", "G1 X95"), "t.mpf").blocks[-1]
+    assert list(nxt.start[:3]) == [90.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("fmt", ["g06.2", "bspline", "g5"])
+def test_program_with_a_cam_bspline_fits_around_it(tmp_path, fmt):
+    s = np.linspace(0, np.pi, 120)
+    arc = np.round(np.c_[100 + 20 * np.cos(s), 20 * np.sin(s)], 3)
+    lines = ["G21 G90 G17", "G0 X0 Y0 Z5", "G1 Z-0.5 F400", "G64",
+             "BSPLINE SD=3 X10 Y5 F2000", "X20 Y-5", "X30 Y5", "X40 Y0",
+             f"G1 X{arc[0, 0]:.3f} Y{arc[0, 1]:.3f}"]
+    lines += [f"X{x:.3f} Y{y:.3f}" for x, y in arc[1:]] + ["G0 Z5", "M30"]
+    text = "\n".join(lines) + "\n"
+    out, _ = fit_text(text, tol=0.005, format=fmt)
+    got = out.splitlines()
+    k = got.index("BSPLINE SD=3 X10 Y5 F2000")
+    assert got[k:k + 5] == lines[4:9]               # the spline's lines together, as written
+    assert len(got) < len(lines)
+    assert verify_texts(text, out, 0.005).ok
+    src, dst = tmp_path / "in.mpf", tmp_path / "out.mpf"     # streamed: the same bytes
+    src.write_text(text)
+    fit_path(str(src), str(dst), FitOptions(tol=0.005, format=fmt))
+    assert dst.read_text() == out
