@@ -266,6 +266,16 @@ class NurbsCurve:
 
     def curvature(self, u) -> np.ndarray:
         """Curvature ``|C' x C''| / |C'|^3`` at ``u`` (any dimension, via the Gram form)."""
+        tck = self.kernel_tck() if kernels.ENABLED else None
+        if tck is not None and 2 <= self.ndim <= kernels.MAX_DIM:
+            # the Gram parts from C', C'' in one compiled pass, then curvature_of's power
+            u = np.asarray(u, dtype=float)
+            t, cc, _ = tck
+            s1, cross2 = kernels.curvature_parts(t, cc, np.ascontiguousarray(u.ravel()),
+                                                 self.ndim)
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                k = np.sqrt(cross2) / s1 ** 1.5
+            return np.where(s1 > 0, k, 0.0).reshape(u.shape)
         _, d1, d2 = self.derivatives(u, 2)
         return curvature_of(d1, d2)
 

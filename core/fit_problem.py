@@ -140,7 +140,9 @@ class _RegionProblem:
     _segments: Segments | None = None
     _chords: tuple | None = None           # chord ends, tiled for the three bow samples
     _between: tuple | None = None          # (_between_reference,) once computed
-    _lsq: tuple | None = None              # (_refit_setup,) once computed
+    _lsq: tuple | None = None              # (fields, _refit_setup) once computed
+    _refits: dict | None = None            # compiled refits by knot vector (_fit_compiled)
+    _verdicts: dict | None = None          # written_passes by (curve, tol)
 
     def _kernel_points(self) -> bool:
         """Whether the compiled kernels take this region's points (float64, 2-7 columns)."""
@@ -243,7 +245,24 @@ class _RegionProblem:
     def written_passes(self, written: NurbsCurve, tol: float) -> bool:
         """Whether the written curve keeps every promise of the region with the points within
         ``tol``: the checks of :meth:`measure` and :meth:`contour_violations`, cheapest
-        verdict first (the same answer as running them all)."""
+        verdict first (the same answer as running them all). A curve judged before at the
+        same ``tol`` (knot removal and redistribution meet some knot vectors twice, and the
+        refits of one knot vector are one object) gets its verdict again."""
+        memo = self._verdicts
+        if memo is None:
+            memo = self._verdicts = {}
+        key = (id(written), tol, self.tol, self.bow_check, self.sagitta_cap, self.kappa_allow,
+               self.contour_tol, id(self.points))
+        seen = memo.get(key)
+        if seen is not None and seen[0] is written:
+            return seen[1]
+        verdict = self._written_passes(written, tol)
+        if len(memo) >= _MEMO_SIZE:
+            memo.clear()
+        memo[key] = (written, verdict)  # the curve kept alive: its id stays its own
+        return verdict
+
+    def _written_passes(self, written: NurbsCurve, tol: float) -> bool:
         dist, u_foot = self.foot_points(written)
         if not dist.max(initial=0.0) <= tol:
             return False
@@ -279,8 +298,10 @@ def _refit_setup(prob: _RegionProblem):
     :data:`~nurbspost.core.kernels.MAX_DIM` coordinates on finite, strictly increasing
     parameters, where :func:`~nurbspost.core.lsq.lsq_spline` takes its dense path
     (``lsq._data_matrix``) and rounds by decimals the kernels mirror."""
-    if prob._lsq is None:
-        q, u, qz, st = prob.targets, prob.u, prob.quantizer, prob.start_tangent
+    q, u, qz, st = prob.targets, prob.u, prob.quantizer, prob.start_tangent
+    fields = (id(q), id(u), id(qz), id(st), id(prob.interpolate))
+    if prob._lsq is None or prob._lsq[0] != fields:  # (again where a field was replaced)
+        prob._refits = None
         m = len(u)
         ok = (isinstance(q, np.ndarray) and q.dtype == np.float64 and q.ndim == 2
               and q.flags.c_contiguous and 2 <= q.shape[1] <= kernels.MAX_DIM and m >= 2
@@ -296,12 +317,12 @@ def _refit_setup(prob: _RegionProblem):
         if ok:
             d = q.shape[1]
             tangent = np.zeros(d) if st is None else np.array(st, dtype=np.float64).reshape(d)
-            prob._lsq = ((np.ascontiguousarray(idx, dtype=np.int64),
-                          float(10 ** qz.knot_decimals), float(10 ** qz.decimals),
-                          float(qz.unit_mm), tangent, st is not None),)
+            prob._lsq = (fields, (np.ascontiguousarray(idx, dtype=np.int64),
+                                  float(10 ** qz.knot_decimals), float(10 ** qz.decimals),
+                                  float(qz.unit_mm), tangent, st is not None))
         else:
-            prob._lsq = (None,)
-    return prob._lsq[0]
+            prob._lsq = (fields, None)
+    return prob._lsq[1]
 
 
 def _fit_compiled(prob: _RegionProblem, interior_knots) -> NurbsCurve | None:
@@ -321,6 +342,13 @@ def _fit_compiled(prob: _RegionProblem, interior_knots) -> NurbsCurve | None:
                                               tangent, has_start, lsq.DENSE_LIMIT)
     if verdict:  # kernels.REFIT_NUMPY
         return None
+    memo = prob._refits
+    if memo is None:
+        memo = prob._refits = {}
+    key = t.tobytes()  # the rounded knot vector decides the refit (the region is fixed)
+    curve = memo.get(key)
+    if curve is not None:
+        return curve
     try:
         with np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore"):
             sol = _solve_gufunc(K, rhs, signature="dd->d")  # np.linalg.solve's call
@@ -335,7 +363,15 @@ def _fit_compiled(prob: _RegionProblem, interior_knots) -> NurbsCurve | None:
     curve = NurbsCurve._trusted(DEGREE, t, V, H)
     if writable:
         curve.__dict__["_rounded"] = (prob.quantizer, NurbsCurve._trusted(DEGREE, tq, Vq, Hq))
+    if len(memo) >= _MEMO_SIZE:
+        memo.clear()
+    memo[key] = curve
     return curve
+
+
+_MEMO_SIZE = 256
+"""Refits and verdicts a region problem keeps (knot removal and redistribution meet a few
+knot vectors twice: 156 of 2687 refits on the 2x10^4-line raster)."""
 
 
 try:  # the gufunc behind np.linalg.solve (numpy 1.x and 2.x)

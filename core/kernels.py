@@ -40,7 +40,7 @@ MAX_DIM = 7
 sums rows that short in two lanes (even and odd columns, each left to right, then the two),
 and the kernels' dot products do the same."""
 
-from .kernels_spline import evaluate  # noqa: E402
+from .kernels_spline import curvature_parts, evaluate  # noqa: E402
 from .kernels_fit import (foot_points, guards_finish, guards_raw, guards_sure, newton,  # noqa: E402
                           within_between)
 from .kernels_lsq import (REFIT_NUMPY, REFIT_OK, REFIT_SINGULAR, lsq_kkt, refit_finish,  # noqa: E402
@@ -49,7 +49,7 @@ from .kernels_band import band_finish, band_pilot, band_samples  # noqa: E402
 
 _jit_machinery.register(__name__)
 
-__all__ = ["ENABLED", "MAX_DIM", "evaluate", "foot_points", "guards_finish", "guards_raw",
+__all__ = ["ENABLED", "MAX_DIM", "curvature_parts", "evaluate", "foot_points", "guards_finish", "guards_raw",
            "guards_sure", "newton", "within_between", "lsq_kkt", "schoenberg_whitney", "refit_system",
            "refit_finish", "REFIT_OK", "REFIT_NUMPY", "REFIT_SINGULAR", "band_finish",
            "band_pilot", "band_samples"]

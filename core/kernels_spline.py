@@ -280,3 +280,30 @@ def _s1_cross2(buf, r1, r2, d):
     a2 = _dot(buf, r2, r2, d)
     a12 = _dot(buf, r1, r2, d)
     return a1, _maximum(a1 * a2 - a12 * a12, 0.0)
+
+
+@jit
+def curvature_parts(t, c, x, d):
+    """The parts of :func:`~nurbspost.core.curve.curvature_of` before numpy's power at the
+    parameters ``x`` (clipped to the domain, as :meth:`NurbsCurve.derivatives` clips them)
+    of a cubic: ``s1 = |C'|^2`` and ``max(s1 |C''|^2 - (C'.C'')^2, 0)``, nan outside the
+    domain (nan parameters), C' and C'' as scipy's ``evaluate_spline`` gives them.
+    Returns ``(s1, cross2)``."""
+    m = x.size
+    lo = t[3]
+    hi = t[t.size - 4]
+    s1 = np.empty(m)
+    cross2 = np.empty(m)
+    buf = np.empty((3, d))
+    hint = 3
+    for i in range(m):
+        xi = _clipped(x[i], lo, hi)
+        ell = _find_interval(t, 3, xi, hint)
+        if ell < 0:
+            s1[i] = np.nan
+            cross2[i] = np.nan
+            continue
+        hint = ell
+        _d12_into(t, c, xi, ell, d, buf, 1, 2)
+        s1[i], cross2[i] = _s1_cross2(buf, 1, 2, d)
+    return s1, cross2

@@ -311,3 +311,39 @@ def test_one_call_guards_match_the_numpy_code_and_defer_near_ties(numpy_path):
         assert np.array_equal(got, numpy_path(lambda: prob.guards(written, uf))), trial
         seen["marked"] += int(np.any(got == 1e-12) or np.any(kap > prob.kappa_allow))
     assert seen["sure"] > 10 and seen["deferred"] > 5 and seen["marked"] > 10, seen
+
+
+def test_curvature_by_the_kernel_is_curvature_of(numpy_path):
+    """NurbsCurve.curvature: the Gram parts compiled, numpy's power: the same floats as
+    curvature_of on scipy's derivatives, for parameters outside the domain, at knots, nan,
+    and in any array shape."""
+    rng = np.random.default_rng(17)
+    for trial in range(40):
+        c, length = _random_curve(rng)
+        u = np.r_[rng.uniform(-0.1 * length, 1.1 * length, 120), 0.0, length, c.knots, np.nan]
+        if trial % 2:
+            u = u[:120].reshape(8, 15)
+        got = c.curvature(u)
+        assert got.shape == u.shape
+        assert np.array_equal(got, numpy_path(lambda: c.curvature(u))), trial
+
+
+def test_refits_and_verdicts_are_kept_per_problem_and_dropped_when_it_changes():
+    """A region problem refits a knot vector once (the same curve object again) and judges a
+    curve once per tolerance; a replaced field (start tangent, curvature limit) is a new
+    problem for both."""
+    from nurbspost.core import fit_problem
+
+    rng = np.random.default_rng(8)
+    prob = _problem(rng, m=150)
+    knots = prob.u[3:-3:3]
+    c1 = fit_problem._fit_with_knots(prob, knots)
+    assert fit_problem._fit_with_knots(prob, np.r_[knots[::-1], knots[:3]]) is c1  # same knots
+    w = prob.quantizer.curve(c1)
+    v1 = prob.written_passes(w, prob.tol)
+    assert v1 is True and prob.written_passes(w, prob.tol) is v1
+    prob.kappa_allow = 1e-9                      # nothing this curved passes now
+    assert prob.written_passes(w, prob.tol) is False
+    prob.start_tangent = np.array([0.0, 1.0, 0.0])
+    c2 = fit_problem._fit_with_knots(prob, knots)
+    assert c2 is not c1 and not np.array_equal(c2.control_points, c1.control_points)
