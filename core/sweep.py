@@ -204,7 +204,10 @@ def point_deviation(points, s_points, path: SampledPath, s_from, s_path, anchors
         d, j = _band_min(cost, j0, nc)
     far = np.flatnonzero(d > limit)
     if far.size:
-        ub, jg = _global_nearest(points[far], path, d[far])
+        if _kernels.ENABLED and far.size <= GLOBAL_KERNEL_POINTS:
+            ub, jg = _kernels.global_nearest(points[far], path, d[far], GLOBAL_CHUNK)
+        else:
+            ub, jg = _global_nearest(points[far], path, d[far])
         better = ub < d[far]
         d[far[better]], j[far[better]] = ub[better], jg[better]
     d = _refine(points, path, d, j)
@@ -216,14 +219,40 @@ GLOBAL_CHUNK = 1 << 14
 parts that cannot hold a nearer chord are not built)."""
 
 
+def _first_of_ties(pts, path: SampledPath, dg, jg, lo):
+    """The first of the chords before ``jg`` (down to ``lo``, each valid) at exactly the
+    distance ``dg``: where a point's nearest point is the vertex two chords share, both are
+    at the same distance; the earlier one is taken (the rule of the compiled check)."""
+    jg = jg.copy()
+    rows = np.arange(len(jg))
+    while rows.size:
+        rows = rows[jg[rows] > lo]
+        prev = jg[rows] - 1
+        rows, prev = rows[path.valid[prev]], prev[path.valid[prev]]
+        if not rows.size:
+            break
+        tie = segment_distances(pts[rows], path.verts[prev], path.verts[prev + 1]) == dg[rows]
+        rows = rows[tie]
+        jg[rows] = prev[tie]
+    return jg
+
+
+GLOBAL_KERNEL_POINTS = 1 << 12
+"""Up to this many points the global check is the compiled scan of bounding boxes
+(:func:`nurbspost.core.sweep_kernels.global_nearest`); more (a program that is not the
+original's fit at all) go to the k-d trees, whose cost grows more slowly with the points."""
+
+
 def _global_nearest(pts, path: SampledPath, bound=None):
     """``(distance + sag, chord)`` of each point to the nearest chord of the *whole* path:
     :meth:`~nurbspost.core.distance.Segments.nearest` on consecutive parts of the path of
     :data:`GLOBAL_CHUNK` vertices, the least over the parts (exact: the nearest chord of the
-    whole path is the nearest of its part). ``bound`` (per point, optional): what the caller
+    whole path is the nearest of its part; of two chords at exactly the same distance the
+    earlier, :func:`_first_of_ties`). ``bound`` (per point, optional): what the caller
     has already; a part whose bounding box is farther than that from every point is skipped
     (it cannot give a smaller figure: its chords lie in the box), so the figures below
-    ``bound`` are those of all parts."""
+    ``bound`` are those of all parts. :func:`nurbspost.core.sweep_kernels.global_nearest`
+    is the same check compiled (the same figures below ``bound``)."""
     n = len(path)
     best = np.full(len(pts), np.inf)
     arg = np.zeros(len(pts), dtype=np.int64)
@@ -242,6 +271,7 @@ def _global_nearest(pts, path: SampledPath, bound=None):
         dg, kg = Segments(polys).nearest(pts)
         vidx = lo + np.flatnonzero(valid)
         jg = vidx[np.clip(kg, 0, len(vidx) - 1)]
+        jg = _first_of_ties(pts, path, dg, jg, lo)
         ub = dg + path.sag[jg]
         better = ub < best
         best[better], arg[better] = ub[better], jg[better]

@@ -21,7 +21,7 @@ import numpy as np
 
 from .kernels import ENABLED
 
-__all__ = ["ENABLED", "band_min", "path_levels"]
+__all__ = ["ENABLED", "band_min", "path_levels", "global_nearest"]
 
 _built = False
 
@@ -29,6 +29,7 @@ _built = False
 def _build() -> None:
     """Replace the kernels of this module by numba dispatchers (once)."""
     global _built, ENABLED, _chord_cost, _band_one, _band_min_kernel, _path_levels, _mx, _mn
+    global _segdist, _global_kernel, _box_gap
     if _built:
         return
     try:
@@ -43,6 +44,9 @@ def _build() -> None:
     _mn = numba.njit(inline="always", **opts)(_mn)
     _band_min_kernel = numba.njit(**opts)(_band_min_kernel)
     _path_levels = numba.njit(**opts)(_path_levels)
+    _segdist = numba.njit(inline="always", **opts)(_segdist)
+    _box_gap = numba.njit(inline="always", **opts)(_box_gap)
+    _global_kernel = numba.njit(**opts)(_global_kernel)
     _built = True
 
 
@@ -230,3 +234,111 @@ def path_levels(path, vc, dv, qv, ref, floor, limit, eps, max_levels, chunk, ban
                  float(floor), float(limit), float(eps), int(max_levels), int(chunk), band,
                  steps, out)
     return out
+
+
+def _segdist(px, py, pz, verts, j):
+    """:func:`~nurbspost.core.distance.segment_distances` of the point to chord ``j``."""
+    ax, ay, az = verts[j, 0], verts[j, 1], verts[j, 2]
+    abx, aby, abz = verts[j + 1, 0] - ax, verts[j + 1, 1] - ay, verts[j + 1, 2] - az
+    ll = (abx * abx + abz * abz) + aby * aby
+    pax, pay, paz = px - ax, py - ay, pz - az
+    num = (pax * abx + paz * abz) + pay * aby
+    s = num / (ll if ll > 0 else 1.0)
+    s = min(max(s, 0.0), 1.0)
+    qx = px - (ax + s * abx)
+    qy = py - (ay + s * aby)
+    qz = pz - (az + s * abz)
+    return math.sqrt((qx * qx + qy * qy) + qz * qz)
+
+
+def _global_kernel(pts, verts, valid, sag, bound, part, block, best, arg):
+    nc = verts.shape[0] - 1
+    nb = (nc + block - 1) // block
+    lo_box = np.empty((nb, 3))
+    hi_box = np.empty((nb, 3))
+    live = np.zeros(nb, dtype=np.bool_)
+    for b in range(nb):
+        lo = b * block
+        hi = min(nc, lo + block)
+        for q in range(3):
+            mn = verts[lo, q]
+            mx = mn
+            for v in range(lo + 1, hi + 1):
+                x = verts[v, q]
+                if x < mn:
+                    mn = x
+                if x > mx:
+                    mx = x
+            lo_box[b, q] = mn
+            hi_box[b, q] = mx
+        for j in range(lo, hi):
+            if valid[j]:
+                live[b] = True
+                break
+    bpp = part // block                      # blocks per part
+    npart = (nb + bpp - 1) // bpp
+    part_lo = np.empty((npart, 3))
+    part_hi = np.empty((npart, 3))
+    for p in range(npart):
+        for q in range(3):
+            part_lo[p, q] = np.inf
+            part_hi[p, q] = -np.inf
+        for b in range(p * bpp, min(nb, p * bpp + bpp)):
+            for q in range(3):
+                part_lo[p, q] = min(part_lo[p, q], lo_box[b, q])
+                part_hi[p, q] = max(part_hi[p, q], hi_box[b, q])
+    for i in range(pts.shape[0]):
+        px, py, pz = pts[i, 0], pts[i, 1], pts[i, 2]
+        lim = bound[i]
+        bi = np.inf
+        ai = 0
+        for p in range(npart):
+            if _box_gap(px, py, pz, part_lo, part_hi, p) - 1e-9 > lim:
+                continue         # every chord of the part is farther than what counts
+            lo = p * part
+            hi = min(nc, lo + part)
+            dmin = np.inf
+            jmin = -1
+            for b in range(p * bpp, min(nb, p * bpp + bpp)):
+                if not live[b]:
+                    continue
+                if _box_gap(px, py, pz, lo_box, hi_box, b) - 1e-9 > min(dmin, lim):
+                    continue     # every chord of the block is farther than what counts
+                for j in range(b * block, min(hi, b * block + block)):
+                    if valid[j]:
+                        d = _segdist(px, py, pz, verts, j)
+                        if d < dmin:
+                            dmin, jmin = d, j
+            if jmin < 0:
+                continue
+            ub = dmin + sag[jmin]
+            if ub < bi:
+                bi, ai = ub, jmin
+        best[i] = bi
+        arg[i] = ai
+
+
+def _box_gap(px, py, pz, lo, hi, b):
+    """Distance of the point to box ``b`` (0 inside)."""
+    gx = max(max(lo[b, 0] - px, px - hi[b, 0]), 0.0)
+    gy = max(max(lo[b, 1] - py, py - hi[b, 1]), 0.0)
+    gz = max(max(lo[b, 2] - pz, pz - hi[b, 2]), 0.0)
+    return math.sqrt(gx * gx + gy * gy + gz * gz)
+
+
+def global_nearest(pts, path, bound, part: int, block: int = 64):
+    """:func:`nurbspost.core.sweep._global_nearest` compiled: per point the nearest chord
+    of each part of ``part`` chords (distance, the first of exact ties; then ``+ sag``), the
+    least over the parts (the first on ties); a part, and a block of ``block`` chords in it,
+    is measured only if its bounding box is within ``bound`` (and the block's within the
+    nearest distance found so far in the part; 1 nm margin), so the figures below ``bound``
+    are those of every chord, each measured to the whole chord (``part`` a multiple of
+    ``block``)."""
+    if not _built:
+        _build()
+    m = len(pts)
+    best = np.empty(m)
+    arg = np.empty(m, dtype=np.int64)
+    _global_kernel(np.ascontiguousarray(pts, dtype=float), path.verts, path.valid, path.sag,
+                   np.ascontiguousarray(bound, dtype=float), int(part), int(block), best, arg)
+    return best, arg

@@ -89,3 +89,43 @@ def test_bisection_is_the_numpy_codes(monkeypatch):
             ends[vc] = e
             bisected += int(np.count_nonzero(a > ends + 1e-6))
     assert bisected > 50
+
+
+def test_global_nearest_is_the_numpy_codes(monkeypatch):
+    """The compiled global check (sweep_kernels.global_nearest: bounding boxes per block of
+    chords instead of k-d trees) gives the numpy code's figure and chord wherever the figure
+    is below the bound (where it counts), in parts as the numpy code; above the bound both are
+    above it. Chords under 0.5 mm (Segments does not cut them: the same distances); longer
+    ones are cut into pieces by Segments, so there the figures agree to rounding."""
+    rng = np.random.default_rng(4)
+    monkeypatch.setattr(sw, "GLOBAL_CHUNK", 256)
+    counted = 0
+    for trial in range(3):
+        path = _path(rng, 1500)            # passes that come back: several parts are near
+        path = SampledPath(np.vstack([path.verts, path.verts[::-1] + [0, 0.003, 0]]),
+                           np.concatenate([path.valid, [False], path.valid[::-1]]),
+                           np.concatenate([path.sag, [0.0], path.sag[::-1]]),
+                           np.full(2 * len(path) - 1, -1), np.zeros(2 * len(path) - 1),
+                           np.ones(2 * len(path) - 1), np.ones(2 * len(path), bool), [])
+        k = rng.integers(0, len(path) - 1, 200)
+        pts = path.verts[k] + rng.normal(0, 0.004, (200, 3))
+        bound = rng.uniform(0.001, 0.02, 200)
+        bound[::7] = np.inf
+        a, ja = sw._global_nearest(pts, path, bound)
+        for block in (64, 8):
+            b, jb = kern.global_nearest(pts, path, bound, 256, block)
+            low = a < bound
+            assert np.array_equal(low, b < bound)
+            assert np.array_equal(a[low], b[low]) and np.array_equal(ja[low], jb[low])
+            counted += int(low.sum())
+    assert counted > 300
+    # long straight chords: Segments measures their 0.5 mm pieces, the kernel the chord
+    t = np.linspace(0, 20, 12)
+    verts = np.column_stack([t, np.sin(t), 0 * t])
+    z = np.zeros(11)
+    path = SampledPath(verts, np.ones(11, bool), z, np.full(11, -1), z, z + 1,
+                       np.ones(12, bool), [])
+    pts = verts[:-1] + 0.3 * np.diff(verts, axis=0) + rng.normal(0, 0.01, (11, 3))
+    a, ja = sw._global_nearest(pts, path, np.full(11, np.inf))
+    b, jb = kern.global_nearest(pts, path, np.full(11, np.inf), 256)
+    assert np.array_equal(ja, jb) and np.allclose(a, b, rtol=1e-13, atol=0)
