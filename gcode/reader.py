@@ -190,22 +190,26 @@ class ItemReader(BlockReader):
     """An iterator of the blocks and :class:`~nurbspost.gcode.runs.MoveRun` objects of a
     program given as text chunks (see :func:`read_items`)."""
 
-    def __init__(self, chunks: Iterable[str], filename: str = "<stdin>", targets=frozenset()):
+    def __init__(self, chunks: Iterable[str], filename: str = "<stdin>", targets=frozenset(),
+                 curves: bool = False):
         from .runs import interpret_items
 
         self.filename = filename
         self._it = _Interpreter(filename, targets)
-        self._gen = interpret_items(self._it, chunks)
+        self._gen = interpret_items(self._it, chunks, curves)
 
 
 def read_items(chunks: Iterable[str], filename: str = "<stdin>",
-               targets=frozenset()) -> ItemReader:
+               targets=frozenset(), curves: bool = False) -> ItemReader:
     """The program of the text ``chunks`` (:func:`file_chunks`; any split of the text after
     line ends, such as ``[text]``) as :class:`Block` objects and, for runs of plain G1 lines,
     :class:`~nurbspost.gcode.runs.MoveRun` objects (one per run: positions as an array, no
-    Block per line). :func:`nurbspost.gcode.runs.expand` turns them into exactly the blocks of
+    Block per line); with ``curves``, the bodies of G06.2 curves as
+    :class:`~nurbspost.gcode.curve_runs.CurveRun` objects (one per curve: its lines after the
+    opening block, the curve; verify reads fitted programs so).
+    :func:`nurbspost.gcode.runs.expand` turns them into exactly the blocks of
     :func:`read_blocks` (``targets``: as there)."""
-    return ItemReader(chunks, filename, targets)
+    return ItemReader(chunks, filename, targets, curves)
 
 
 def file_chunks(path, chunk: int = CHUNK_BYTES) -> Iterator[str]:

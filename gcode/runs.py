@@ -141,19 +141,30 @@ class MoveRun:
 
 
 def expand(items):
-    """The Blocks of a stream of Blocks and :class:`MoveRun` objects."""
+    """The Blocks of a stream of Blocks, :class:`MoveRun` and
+    :class:`~nurbspost.gcode.curve_runs.CurveRun` objects."""
     for item in items:
-        if type(item) is MoveRun:
-            yield from item.blocks()
-        else:
+        if type(item) is Block:
             yield item
+        else:
+            yield from item.blocks()
 
 
-def interpret_items(it, chunks):
+def interpret_items(it, chunks, curves: bool = False):
     """Blocks and :class:`MoveRun` objects of a program given as text ``chunks`` (each ending
     with a line end, but the last; see :func:`nurbspost.gcode.reader.file_chunks`), read by
-    the interpreter ``it``; exactly the lines of ``it.blocks`` of the same text."""
+    the interpreter ``it``; exactly the lines of ``it.blocks`` of the same text. With
+    ``curves``, the bodies of G06.2 curves come as
+    :class:`~nurbspost.gcode.curve_runs.CurveRun` objects too."""
     from .interpreter import split_lines
+
+    if curves:
+        from .curve_runs import curve_lines
+    else:
+        def curve_lines(it, text, idx):
+            lines = _split(text)
+            yield from it.lines(lines, idx)
+            return idx + len(lines)
 
     idx = 0
     first = True
@@ -167,9 +178,7 @@ def interpret_items(it, chunks):
             continue
         first = False
         if not _worth_runs(chunk):           # few plain lines (a printer file): lines only
-            lines = _split(chunk)
-            yield from it.lines(lines, idx)
-            idx += len(lines)
+            idx = yield from curve_lines(it, chunk, idx)
             continue
         at = 0
         count = chunk.count
@@ -178,15 +187,11 @@ def interpret_items(it, chunks):
             if count("\n", a, b) < MIN_RUN:
                 continue                 # a short candidate: read with the lines around it
             if a > at:
-                gap = _split(chunk[at:a])
-                yield from it.lines(gap, idx)
-                idx += len(gap)
+                idx = yield from curve_lines(it, chunk[at:a], idx)
             at = b
             idx = yield from _run(it, m.group(), idx)
         if at < len(chunk):
-            gap = _split(chunk[at:])
-            yield from it.lines(gap, idx)
-            idx += len(gap)
+            idx = yield from curve_lines(it, chunk[at:], idx)
     it.finish()
 
 

@@ -18,6 +18,7 @@ from ..core.distance import Segments, path_polylines, points_to_polylines, polyl
 from ..core.path import Line
 from ..core.sampled import SAG_MM, PathBuilder, SampledPath
 from ..core.sweep import sweep_check
+from .curve_runs import CurveRun
 from .runs import MoveRun
 
 FEED_MOTIONS = ("G1", "G2", "G3", "G6.2", "G5", "G5.2", "BSPLINE")
@@ -205,7 +206,8 @@ class ProgramSummary:
 
 def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM) -> ProgramSummary:
     """A :class:`ProgramSummary` of the blocks of a program (any iterable, read once; also
-    the Blocks and :class:`~nurbspost.gcode.runs.MoveRun` objects of
+    the Blocks, :class:`~nurbspost.gcode.runs.MoveRun` and
+    :class:`~nurbspost.gcode.curve_runs.CurveRun` objects of
     :func:`~nurbspost.gcode.reader.read_items`: the same summary)."""
     pb = PathBuilder(sag)
     line, element = pb.line, pb.element
@@ -215,11 +217,22 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM) -> ProgramS
     n = 0
     feed, curves = _FEED, _CURVES
     for b in blocks:
-        if type(b) is MoveRun:          # plain G1 lines read as an array (gcode.runs)
+        tb = type(b)
+        if tb is MoveRun:               # plain G1 lines read as an array (gcode.runs)
             n += len(b)
             pb.lines(b.start, b.ends)
             if texts is not None:
                 texts.extend(b.texts)
+            continue
+        if tb is CurveRun:              # a G06.2 curve's body (gcode.curve_runs)
+            n += len(b)
+            if texts is not None:
+                texts.extend(b.texts)
+            element(b.curve)
+            n_curves += 1
+            if not rotary:              # as for the curve's last block (no = in a body)
+                d = np.asarray(b.end[3:]) - np.asarray(b.start[3:])
+                rotary = bool(np.any(np.abs(np.where(np.isfinite(d), d, 0.0)) > 0))
             continue
         n += 1
         m = b.motion

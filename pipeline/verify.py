@@ -1,7 +1,7 @@
 """Verify orchestration: read two programs and check the fitted one against the original.
 
 Both programs are read as streams (:func:`~nurbspost.gcode.reader.read_items`: runs of plain G1
-lines as arrays) into compact
+lines and the bodies of G06.2 curves as arrays) into compact
 summaries (:func:`~nurbspost.gcode.verify.summarize`: the sampled feed path and the lines
 ``missing_lines`` needs; no block is kept) and swept in order
 (:func:`~nurbspost.gcode.verify.verify_summaries`). An original that moves rotary axes is read
@@ -17,13 +17,13 @@ from .io import read_text
 
 def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contour_tol,
                   angle_tol, whole):
-    so = summarize(read_items(orig_lines, original_name))
+    so = summarize(read_items(orig_lines, original_name, curves=True))
     if so.rotary:
         o_text, f_text = whole()
         return verify_programs(read_program(o_text, original_name),
                                read_program(f_text, fitted_name), tol, contour_tol,
                                angle_tol=angle_tol)
-    sf = summarize(read_items(fit_lines, fitted_name), keep_texts=True)
+    sf = summarize(read_items(fit_lines, fitted_name, curves=True), keep_texts=True)
     return verify_summaries(so, sf, tol, contour_tol, angle_tol=angle_tol)
 
 

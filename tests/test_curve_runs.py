@@ -1,0 +1,230 @@
+"""The curve run reader (gcode/curve_runs.py) against the line path: the same blocks, curves,
+errors and verify summaries."""
+
+from __future__ import annotations
+
+import random
+import re
+
+import numpy as np
+import pytest
+
+from nurbspost.core.errors import InputError
+from nurbspost.gcode import curve_runs
+from nurbspost.gcode.curve_runs import CurveRun
+from nurbspost.gcode.interpreter import split_lines
+from nurbspost.gcode.reader import read_blocks, read_items
+from nurbspost.gcode.runs import expand
+from nurbspost.gcode.verify import summarize
+
+from test_runs import _diff, _num
+
+
+def _curve(rng, errors):
+    """One G06.2 curve in the writer's shape and in the shapes a hand or another post writes:
+    orders 2..5, omitted coordinates, weights, N words, either case, blanks or none; with
+    ``errors`` now and then one of the line path's errors, or a line that stops the run."""
+    order = rng.choice([4, 4, 4, 2, 3, 5])
+    n = rng.randint(order, order + 12)
+    knots = sorted(round(rng.uniform(0, 10), rng.choice([1, 3, 4])) for _ in range(n))
+    knots[:order] = [knots[0]] * order if rng.random() < 0.7 else knots[:order]
+    close = knots[-1] + rng.choice([0.5, 2.0] + ([0.0] if errors else []))
+    sep = rng.choice([" ", "", "  ", "\t"])
+    weights = rng.random() < 0.15
+    lines = []
+    for i in range(n):
+        words = []
+        if rng.random() < 0.1:
+            words.append(f"N{rng.randint(1, 9999)}")
+        words.append(f"K{knots[i]}")
+        axes = [a for a in "XYZ" if rng.random() < 0.6] or [rng.choice("XYZ")]
+        words += [f"{a}{rng.choice(['', ' '])}{_num(rng)}" for a in axes]
+        if weights and i and rng.random() < 0.5:
+            words.append(f"R{rng.choice(['0.5', '1.', '2.25', '1'])}")
+        if rng.random() < 0.1:
+            words = [w.lower() for w in words]
+        lines.append(sep.join(words))
+    p = rng.choice(["", f"P{order} "]) if order == 4 else f"P{order} "
+    lines[0] = f"G06.2 {p}" + lines[0] + rng.choice(["", " F1500.", " F800"])
+    lines += [f"K{close}"] * order
+    if errors and rng.random() < 0.5:
+        j = rng.randint(1, len(lines) - 1)
+        kind = rng.randrange(9)
+        if kind == 0:                                              # a decreasing knot
+            j = rng.choice([1, j])          # (the first body line: below the opening's)
+            lines[j] = re.sub(r"[Kk][-+.0-9]+", "K-5", lines[j], count=1)
+        elif kind == 1:
+            lines[j] += " R0"                                      # weight not > 0
+        elif kind == 2:
+            lines[j] = "X1 Y2"                                     # no knot
+        elif kind == 3:
+            lines.insert(len(lines) - 1, "K9 X1")                  # point after closing
+        elif kind == 4:
+            lines[j] += " " + lines[j].split()[-1]                 # repeated letter
+        elif kind == 5:
+            lines[j] += " A5"                                      # a rotary word
+        elif kind == 6:
+            lines.insert(j, rng.choice(["(comment)", "", "  "]))  # the run stops here
+        elif kind == 7:
+            lines = lines[:order - 1] + [f"K{close}"] * order      # too few control points
+        else:
+            lines[j] += " X" + "9" * 400                           # out of range
+    return [ln + rng.choice(["\n"] * 9 + ["\r\n"]) for ln in lines]
+
+
+def _program(rng, errors=False, curves=12) -> str:
+    out = ["%\n", "G21 G90 G17 G94\n", "G0 X0 Y0 Z5\n", "G1 Z0 F1000\n"]
+    for _ in range(curves):
+        r = rng.random()
+        if r < 0.15:
+            out.append(rng.choice(["G20\n", "G21\n", "G1 X1 Y1\n", "G1 X2 Y3 Z-1\n", "(c)\n",
+                                   "G0 Z5\n", "M3 S100\n", "G1 Z0\n"]))
+        out += _curve(rng, errors)
+        if rng.random() < 0.3:
+            out.append(rng.choice(["G01\n", "G1 X3 Y4\n", "G1\nX5\n",
+                                   "K1\n" if errors else "\n"]))
+    out.append("M30\n")
+    if errors and rng.random() < 0.2:
+        out.pop()               # an unterminated curve at the end
+        out.pop()
+    return "".join(out)
+
+
+def _read(gen):
+    got = []
+    try:
+        for b in gen:
+            got.append(b)
+    except InputError as exc:
+        return got, str(exc)
+    return got, None
+
+
+def _same_curves(a, b):
+    ea, eb = a.element, b.element
+    if ea is None or not hasattr(ea, "knots"):
+        return
+    assert type(ea) is type(eb)
+    for f in ("knots", "control_points", "weights"):
+        x, y = getattr(ea, f), getattr(eb, f)
+        assert x.dtype == y.dtype and np.array_equal(x, y), f
+    assert ea.degree == eb.degree and ea.is_rational == eb.is_rational
+    ta, tb = ea._tck, eb._tck
+    assert np.array_equal(ta[0], tb[0]) and np.array_equal(ta[1], tb[1]) and ta[2] == tb[2]
+
+
+def _assert_same(text, monkeypatch):
+    ref, ref_err = _read(read_blocks(split_lines(text), "c.nc"))
+    n_runs = 0
+    for size in (None, 5, 40):
+        if size is None:
+            chunks = [text]
+        else:
+            lines = split_lines(text)
+            chunks = ["".join(lines[i:i + size]) for i in range(0, len(lines), size)]
+        for min_body in (1, curve_runs.MIN_BODY):
+            monkeypatch.setattr(curve_runs, "MIN_BODY", min_body)
+            items = []
+
+            def record(gen):
+                for it in gen:
+                    items.append(it)
+                    yield it
+
+            got, err = _read(expand(record(read_items(chunks, "c.nc", curves=True))))
+            assert err == ref_err
+            assert len(got) == len(ref)
+            for a, b in zip(ref, got):
+                d = _diff(a, b)
+                assert d is None, (a.line_no, d, a.text)
+                _same_curves(a, b)
+            n_runs = max(n_runs, sum(1 for i in items if type(i) is CurveRun))
+    return ref_err, n_runs
+
+
+def test_generated_curve_programs_give_the_line_paths_blocks(monkeypatch):
+    rng = random.Random(5)
+    runs = valid = 0
+    for _ in range(10):
+        err, n = _assert_same(_program(rng), monkeypatch)
+        valid += err is None
+        runs += n
+    assert valid == 10 and runs > 60
+
+
+def test_errors_inside_curve_bodies_are_reported_at_their_line(monkeypatch):
+    rng = random.Random(8)
+    errors = set()
+    for _ in range(24):
+        err, _ = _assert_same(_program(rng, errors=True, curves=6), monkeypatch)
+        if err is not None:
+            errors.add(err.split(": ", 1)[1][:30])
+    assert len(errors) >= 8          # decreasing knots, weights, no K, after closing, ...
+    assert any("knots must be non-decrea" in e for e in errors)
+
+
+def test_summaries_are_the_line_paths(monkeypatch):
+    rng = random.Random(13)
+    for _ in range(4):
+        text = _program(rng, curves=20)
+        a = summarize(read_blocks(split_lines(text), "c.nc"), keep_texts=True)
+        items = list(read_items([text], "c.nc", curves=True))
+        assert sum(1 for i in items if type(i) is CurveRun) > 10
+        b = summarize(iter(items), keep_texts=True)
+        for f in ("verts", "valid", "sag", "owner", "u0", "u1", "node"):
+            assert np.array_equal(getattr(a.path, f), getattr(b.path, f)), f
+        assert (a.plain, a.texts, a.n_curves, a.rotary, a.blocks) == \
+               (b.plain, b.texts, b.n_curves, b.rotary, b.blocks)
+
+
+def test_a_fitted_program_is_read_in_curve_runs(monkeypatch):
+    """The fitter's own output (a small raster): every curve body is one run, the blocks and
+    the verify figures are the line path's."""
+    from nurbspost.gcode.verify import verify_summaries
+    from nurbspost.pipeline.fit import fit_program
+    from nurbspost.gcode.reader import read_program
+    from nurbspost.pipeline.options import FitOptions
+
+    lines = ["G21 G90 G94\n", "G0 X0 Y0 Z5\n", "G1 Z0 F1200\n"]
+    for j in range(3):
+        xs = np.arange(0, 40, 0.05)
+        zs = np.sin(xs / 3 + j) + 0.2 * np.sin(xs * 1.3)
+        lines.append(f"G0 X0 Y{j * 0.05:.3f}\nG1 Z{zs[0]:.3f}\n")
+        lines += [f"X{x:.3f} Z{z:.3f}\n" for x, z in zip(xs[1:], zs[1:])]
+    lines.append("M30\n")
+    original = "".join(lines)
+    text = fit_program(read_program(original, "o.nc"), FitOptions(tol=0.005)).text
+    err, n = _assert_same(text, monkeypatch)
+    assert err is None and n == text.count("G06.2")
+    so = summarize(read_items([original], "o.nc", curves=True))
+    fa = summarize(read_blocks(split_lines(text), "f.nc"), keep_texts=True)
+    fb = summarize(read_items([text], "f.nc", curves=True), keep_texts=True)
+    assert verify_summaries(so, fa, 0.005) == verify_summaries(so, fb, 0.005)
+
+
+def test_each_error_of_the_curve_reader_inside_a_body(monkeypatch):
+    """Every error the line path raises inside a curve body, placed mid-body (the run reader
+    must leave each such body to the line path): the same message at the same line."""
+    good = ("G21 G90 G94\nG0 X0 Y0 Z0\nG1 Z-1 F500\n"
+            "G06.2 P4 K0. X0. Y0. Z-1. F1500.\nK0. X1. Y.5\nK0 X2.5 Y1\nK1 X4 Y1.5 Z-.1\n"
+            "K1.5 X5 Y2\nK2 X6 Y2.2\nK3 X7\nK3\nK3\nK3\nK3\nG01\nG1 X8 Y2\nM30\n")
+    cases = {"K2 X6 Y2.2": "K0.5 X6 Y2.2",            # decreasing, mid-body
+             "K3\nK3\nK3\nK3\n": "K3\nK3\nK2.5\nK3\n",  # decreasing closing knot
+             "K1.5 X5 Y2": "K1.5 X5 Y2 R0",             # weight
+             "K1 X4 Y1.5": "X4 Y1.5",                   # no knot
+             "K3\nK3\nK3\nK3\nG01": "K3\nK3\nK4 X1\nK3\nK3\nG01",   # point after closing
+             "K0 X2.5": "K0 X2.5 X3",                   # repeated letter
+             "K3\nK3\nK3\nK3\n": "K3\nK3\n",            # unterminated at the next G01
+             "K0. X0. Y0. Z-1. F1500.\nK0. X1. Y.5\nK0 X2.5 Y1\nK1 X4 Y1.5 Z-.1\n"
+             "K1.5 X5 Y2\nK2 X6 Y2.2\nK3 X7\n": "K0. X0. Y0. Z-1. F1500.\nK0. X1. Y.5\n",
+             "K3 X7\nK3\nK3\nK3\nK3": "K3 X7\nK0\nK0\nK0\nK0"}          # empty domain
+    seen = set()
+    base_err, n = _assert_same(good, monkeypatch)
+    assert base_err is None and n == 1
+    for old, new in cases.items():
+        text = good.replace(old, new, 1)
+        assert text != good
+        err, _ = _assert_same(text, monkeypatch)
+        assert err is not None, new
+        seen.add(err)
+    assert len(seen) == len(cases)
