@@ -205,10 +205,13 @@ plain lines (else the search costs more than the runs save)."""
 
 def _worth_runs(chunk: str) -> bool:
     b = np.frombuffer(chunk.encode("utf-8", "surrogateescape"), dtype=np.uint8)
-    nl = b == 10
-    n = int(np.count_nonzero(nl)) + 1
-    line = np.cumsum(nl)
-    bad = np.count_nonzero(np.bincount(line[~_PLAIN_BYTES[b]], minlength=n))
+    nl = np.flatnonzero(b == 10)
+    n = len(nl) + 1                      # lines (the last may be empty)
+    starts = np.concatenate([[0], nl + 1])
+    if starts[-1] >= len(b):
+        starts = starts[:-1]             # the empty line after the final line end
+    bad = (int(np.count_nonzero(np.logical_or.reduceat(~_PLAIN_BYTES[b], starts)))
+           if len(starts) else 0)        # lines with a byte no plain line has
     return n - bad >= RUN_SHARE * n
 
 

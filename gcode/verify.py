@@ -10,6 +10,7 @@ for the tests and the benchmark. Programs that move rotary axes are measured by
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, asdict, field
 
 import numpy as np
@@ -197,11 +198,24 @@ class ProgramSummary:
 
     path: SampledPath
     plain: list
-    texts: list | None
+    text_items: list | None        # per line its text, per run of lines the run (keep_texts)
     n_curves: int
     rotary: bool
     blocks: int = 0
     extra: dict = field(default_factory=dict)
+
+    @property
+    def texts(self) -> list | None:
+        """All line texts (``keep_texts``), in order."""
+        if self.text_items is None:
+            return None
+        out = []
+        for t in self.text_items:
+            if type(t) is str:
+                out.append(t)
+            else:
+                out.extend(t.texts)
+        return out
 
 
 def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM) -> ProgramSummary:
@@ -222,12 +236,12 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM) -> ProgramS
             n += len(b)
             pb.lines(b.start, b.ends)
             if texts is not None:
-                texts.extend(b.texts)
+                texts.append(b)
             continue
         if tb is CurveRun:              # a G06.2 curve's body (gcode.curve_runs)
             n += len(b)
             if texts is not None:
-                texts.extend(b.texts)
+                texts.append(b)
             element(b.curve)
             n_curves += 1
             if not rotary:              # as for the curve's last block (no = in a body)
@@ -269,13 +283,38 @@ def _states_vector(text: str) -> bool:
     return got is not None and (got[0] == "twice" or got[1] is not None)
 
 
-def _missing(plain, texts) -> list[int]:
-    """:func:`missing_lines` on summaries."""
+_RUN_LINE = re.compile(r"[ \t]*(?:[Nn][ \t]*[0-9]+[ \t]*)?(?:[Gg][ \t]*0*1[ \t]*)?"
+                       r"(?:[KkXxYyZzRrFf][ \t]*[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[ \t]*)+")
+"""Every line of a run (:class:`~nurbspost.gcode.runs.MoveRun`,
+:class:`~nurbspost.gcode.curve_runs.CurveRun`) matches this, its line end stripped."""
+
+
+def _missing(plain, items) -> list[int]:
+    """:func:`missing_lines` on summaries (``items``: :attr:`ProgramSummary.text_items`).
+    Only the lines whose text some non-motion line of the original has are indexed; the
+    lines of a run are looked at only if such a text could be a run's line
+    (:data:`_RUN_LINE`)."""
     from bisect import bisect_left
 
+    wanted = {_strip_eol(t) for _, t in plain}
+    if not wanted:
+        return []
+    in_runs = any(_RUN_LINE.fullmatch(w) for w in wanted)
     positions: dict[str, list[int]] = {}
-    for k, t in enumerate(texts):
-        positions.setdefault(_strip_eol(t), []).append(k)
+    k = 0
+    for e in items:
+        if type(e) is str:
+            lines = (e,)
+        elif in_runs:
+            lines = e.texts
+        else:
+            k += len(e)
+            continue
+        for t in lines:
+            t = _strip_eol(t)
+            if t in wanted:
+                positions.setdefault(t, []).append(k)
+            k += 1
     missing = []
     j = 0
     for line_no, t in plain:
@@ -305,7 +344,7 @@ def verify_summaries(original: ProgramSummary, fitted: ProgramSummary, tol: floa
         tol_mm=float(tol), points_checked=r.points_checked,
         max_point_deviation_mm=r.max_point_deviation_mm,
         max_path_deviation_mm=r.max_path_deviation_mm,
-        missing_lines=_missing(original.plain, fitted.texts), nurbs_curves=fitted.n_curves,
+        missing_lines=_missing(original.plain, fitted.text_items), nurbs_curves=fitted.n_curves,
         contour_tol_mm=float(contour_tol), angle_tol_deg=float(angle_tol), method="sweep",
         points_global=r.points_global, chords_global=r.chords_global)
 

@@ -228,3 +228,49 @@ def test_each_error_of_the_curve_reader_inside_a_body(monkeypatch):
         assert err is not None, new
         seen.add(err)
     assert len(seen) == len(cases)
+
+
+def test_missing_lines_through_runs_are_the_programs():
+    """verify's missing lines from summaries (the runs' lines looked at only when a
+    non-motion line of the original could be one of them) equal missing_lines on the whole
+    programs, with non-motion lines such as ``F600`` and ``K3`` that do read like run lines."""
+    from nurbspost.gcode.reader import read_program
+    from nurbspost.gcode.verify import _missing, missing_lines
+
+    rng = random.Random(3)
+    checked = 0
+    for trial in range(6):
+        fitted = _program(rng, curves=15)
+        lines = split_lines(fitted)
+        extra = ["(kept)\n", "M3 S100\n", "F600\n", "K3\n", "N7 F800\n", "(lost)\n"]
+        # the original: the fitted program's lines plus non-motion lines, some of which the
+        # fitted program does not have (missing), some it has as a run line's text
+        orig = []
+        for ln in lines:
+            orig.append(ln)
+            outside = ln.startswith(("G0 ", "G01", "G1", "G2", "%", "(c)", "M3"))
+            if outside and rng.random() < 0.5:          # between curves
+                orig.append(rng.choice(extra))
+        original = "".join(orig)
+        if trial % 2:
+            fitted = fitted.replace("K3\n", "K3.\n")
+        try:
+            po, pf = read_program(original, "o.nc"), read_program(fitted, "f.nc")
+        except InputError:
+            continue
+        so = summarize(read_items([original], "o.nc", curves=True))
+        sf = summarize(read_items([fitted], "f.nc", curves=True), keep_texts=True)
+        ref = missing_lines(po, pf)
+        assert _missing(so.plain, sf.text_items) == ref
+        checked += 1
+    assert checked >= 4
+    # a non-motion line of the original found only as a curve's closing knot line
+    curve = ("G06.2 P4 K0. X0. Y0. Z-1. F1500.\nK0. X1. Y.5\nK0 X2.5 Y1\nK1 X4 Y1.5\n"
+             "K2 X6 Y2.2\nK3 X7\nK3\nK3\nK3\nK3\nG01\n")
+    head = "G21 G90 G94\nG0 X0 Y0 Z0\nG1 Z-1 F500\n"
+    fitted = head + curve + "M30\n"
+    original = head + "K3\n(lost)\n" + curve + "M30\n"
+    so = summarize(read_items([original], "o.nc", curves=True))
+    sf = summarize(read_items([fitted], "f.nc", curves=True), keep_texts=True)
+    ref = missing_lines(read_program(original, "o.nc"), read_program(fitted, "f.nc"))
+    assert ref == [5] and _missing(so.plain, sf.text_items) == ref
