@@ -284,17 +284,20 @@ def _refine(points, path: SampledPath, d, j, rounds: int = 4) -> np.ndarray:
     d = d.copy()
     done = np.zeros(len(d), dtype=bool)
     done |= path.owner[j] < 0            # straight chords: the bound is exact already
+    slack = 2.0 * float(path.sag[j].max(initial=0.0))
     for _ in range(rounds):
         if not len(d):
             break
         top = float(d.max())
-        slack = 2.0 * float(path.sag[j].max(initial=0.0))
         cand = np.flatnonzero(~done & (d >= top - slack))
         if cand.size == 0:
             break
-        for k in np.unique(path.owner[j[cand]]):
+        own = path.owner[j[cand]]
+        order = np.argsort(own, kind="stable")     # per element its rows, in order
+        own_s = own[order]
+        cuts = np.flatnonzero(own_s[1:] != own_s[:-1]) + 1
+        for rows, k in zip(np.split(cand[order], cuts), own_s[np.concatenate([[0], cuts])]):
             el = path.elements[k]
-            rows = cand[path.owner[j[cand]] == k]
             done[rows] = True
             proj = getattr(el, "project", None)
             if proj is None:

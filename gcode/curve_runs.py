@@ -37,7 +37,7 @@ import numpy as np
 from ..core.curve import NurbsCurve
 from .model import Block, _frozen6
 from .nurbs_read import G062Curve
-from .runs import _NUM, _split
+from .runs import _NUM, _spline_open, _split
 
 BODY_RUN = re.compile(
     r"(?:^[ \t]*(?:[Nn][ \t]*[0-9]+[ \t]*)?"
@@ -232,7 +232,7 @@ class _Bodies:
         interpreter's state after the curve."""
         c = it.curve
         if (type(c) is not G062Curve or it.ended or c.closing or len(c.points) != 1
-                or len(c.knots) != 1):
+                or len(c.knots) != 1 or _spline_open(it)):
             return None
         order = c.order
         f = int(self.f[k])
