@@ -155,7 +155,6 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
     def paper_attempts(noise):
         """(targets, interpolated indices, features) to try in turn, bends and features judged
         at a coordinate noise of ``noise`` mm (0: the grid's rounding), and their stats."""
-        attempts = []
         r_c = min_radius
         if r_c is None and feed:
             r_c = min_radius_from_feed(feed, normal_accel)
@@ -173,15 +172,20 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
             targets[spurious] = pts[spurious]
             moved = moved & ~spurious
             mask = sharpest_of_runs(moved, three_point_radius(pts))
+
+        def later():
+            # built as they are needed: an attempt's feature points are computed only when the
+            # attempts before it failed (the same attempts, in the same order)
             if mask.any():
-                attempts.append((targets, np.flatnonzero(mask),
-                                 feature_points(targets, mask, resolution=feature_res)))
-        # without the smoothing step, when the shifted points leave too little of the tolerance
-        plain = feature_points(pts, resolution=feature_res)
-        attempts.append((pts, none, plain))
-        if len(plain) > 2:  # from the end points alone, when noise made spurious features
-            attempts.append((pts, none, np.array([0, m - 1])))
-        return attempts, dict(preset_points=int(mask.sum()), moved_points=int(moved.sum()))
+                yield targets, np.flatnonzero(mask), feature_points(targets, mask,
+                                                                    resolution=feature_res)
+            # without the smoothing step, when the shifted points leave too little of the
+            # tolerance
+            plain = feature_points(pts, resolution=feature_res)
+            yield pts, none, plain
+            if len(plain) > 2:  # from the end points alone, when noise made spurious features
+                yield pts, none, np.array([0, m - 1])
+        return later(), dict(preset_points=int(mask.sum()), moved_points=int(moved.sum()))
 
     def run(attempts, st):
         """The first attempt that fits: ``(res, prob, written, iters)``; ``st`` gets its stats."""

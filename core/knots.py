@@ -162,6 +162,9 @@ def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16
 
 REDISTRIBUTE_TRIES = 3
 """Equidistributions tried per knot count in :func:`redistribute_knots`."""
+REDISTRIBUTE_ITERATE = 2.0
+"""An equidistribution is re-estimated from a failed trial (:func:`redistribute_knots`) only
+when that trial stayed within this many times the between allowance of the reference."""
 REDISTRIBUTE_TV = 1.2
 """A redistributed curve's total curvature variation may exceed that of the curve knot removal
 left by at most this factor (the paper's aim is a smooth curvature, not only few knots)."""
@@ -299,7 +302,13 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
     :data:`BETWEEN_KEEP` ``* tol`` of the points' interpolating spline between them) and does
     not trade the curvature shape for it (:func:`curvature_shape` of ``written``): no more
     curvature extrema (hysteresis 1e-3 of the max curvature) and at most ``tv_factor`` times the
-    total variation. A refit that fails is the next estimate, up to ``tries`` per placement.
+    total variation. A refit that fails is the next estimate, up to ``tries`` per placement,
+    but only while it stays within :data:`REDISTRIBUTE_ITERATE` times the between allowance
+    of the reference: the estimate corrects knots that are nearly right; from a trial that far
+    off (its ``k - 1`` knots cannot follow the curve), the next one was never the winner in
+    what was measured (2x10^4- and 10^5-line rasters of bench_fit, bench/compare_methods.py
+    --quick: the same knots and control points everywhere, the wins came from trials within
+    1.8x of it), and 28 % of the redistribution refits go.
     When neither wins, the knots are placed by the curve's own curvature instead
     (:func:`curvature_knots` with each of :data:`CURVATURE_POWERS`), judged the same way. The
     next count is tried while one is won.
@@ -313,10 +322,11 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
     ``k^0.8`` keeps 3 extrema at 2.8 um; no placement tried holds 22. Cost: at most
     ``2 tries + len(CURVATURE_POWERS)`` refits per count tried, each a least-squares solve and
     the checks of :func:`_passes` (the curvature placements only at the last count, where the
-    others failed).
+    others failed); both placements start from the same first estimate (computed once), and
+    the curvature shape of ``written`` is computed only once a trial needs it.
     Returns ``(curve, knots_removed)``."""
     between = _between_reference(prob)
-    tv0, extrema0 = curvature_shape(written)
+    shape0 = []  # curvature_shape(written), computed when a trial first needs it
     keep_tol = keep * prob.tol
     anchors = np.asarray(anchors, dtype=float)
     current, removed = written, 0
@@ -331,34 +341,54 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
             try:
                 trial = _fit_with_knots(prob, knots)
             except SchoenbergWhitneyError:
-                return None, None
+                return None, None, None
             ok = prob.quantizer.curve(trial) if prob.quantizer else trial
             # the cheapest test first (one evaluation); the same verdict as _passes and then it
             if _within_between(ok, between, prob.tol) and prob.written_passes(ok, keep_tol):
+                if not shape0:
+                    shape0.extend(curvature_shape(written))
                 tv, extrema = curvature_shape(ok)
-                if tv <= tv_factor * tv0 and extrema <= extrema0:
-                    return trial, ok
-            return trial, None
+                if tv <= tv_factor * shape0[0] and extrema <= shape0[1]:
+                    return trial, ok, ok
+            return trial, None, ok
 
+        first = equidistributed_knots(current, k - 1)  # both placements start from it
         for anchor in ((True, False) if anchors.size else (False,)):
             source = current
-            for _ in range(tries):
-                knots = equidistributed_knots(source, k - 1)
-                trial, won = judge(anchored(knots, anchors) if anchor else knots)
+            for i in range(tries):
+                knots = first if source is current else equidistributed_knots(source, k - 1)
+                trial, won, written_trial = judge(anchored(knots, anchors) if anchor else knots)
                 if trial is None or won is not None:
+                    break
+                # iterate only from a trial that came near: one that leaves the between
+                # reference by more than REDISTRIBUTE_ITERATE times its allowance has its k - 1
+                # knots misplaced by more than the estimate corrects (never won when measured)
+                if i + 1 < tries and (_between_offset(written_trial, between)
+                                      > REDISTRIBUTE_ITERATE * BETWEEN_KEEP * prob.tol):
                     break
                 source = trial
             if won is not None:
                 break
         if won is None:
             for power in CURVATURE_POWERS:
-                _, won = judge(curvature_knots(current, k - 1, power))
+                _, won, _ = judge(curvature_knots(current, k - 1, power))
                 if won is not None:
                     break
         if won is None:
             break
         current, removed = won, removed + 1
     return current, removed
+
+
+def _between_offset(curve: NurbsCurve, between) -> float:
+    """The largest normal offset of the curve from the reference between the points
+    (:func:`_between_reference`; 0 without one): the figure :func:`_within_between` bounds."""
+    if between is None:
+        return 0.0
+    us, ref, tangent = between
+    diff = curve(us) - ref
+    diff -= np.einsum("ij,ij->i", diff, tangent)[:, None] * tangent
+    return float(np.linalg.norm(diff, axis=1).max(initial=0.0))
 
 
 def _within_between(curve: NurbsCurve, between, tol: float) -> bool:
