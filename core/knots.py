@@ -126,6 +126,7 @@ def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16
     current = written
     keep_tol = keep * prob.tol
     between = _between_reference(prob)
+    failed = set()  # knot vectors refitted and rejected: a later round often proposes one again
     for _ in range(max_rounds):
         t, sig = knot_significance(current)
         if t.size == 0:
@@ -133,14 +134,22 @@ def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16
         order = np.argsort(sig, kind="stable")
 
         def attempt(drop):
+            knots = np.sort(np.delete(t, drop))
+            key = _knot_key(prob, knots)
+            if key in failed:  # the same refit and verdict as before
+                return None
+            ok = None
             try:
-                trial = _fit_with_knots(prob, np.sort(np.delete(t, drop)))
+                trial = _fit_with_knots(prob, knots)
+                ok = prob.quantizer.curve(trial) if prob.quantizer else trial
+                if not (_within_between(ok, between, prob.tol)  # the cheapest test first
+                        and prob.written_passes(ok, keep_tol)):
+                    ok = None
             except SchoenbergWhitneyError:
-                return None
-            ok = prob.quantizer.curve(trial) if prob.quantizer else trial
-            if not _within_between(ok, between, prob.tol):  # the cheapest test first
-                return None
-            return ok if prob.written_passes(ok, keep_tol) else None
+                pass
+            if ok is None:
+                failed.add(key)
+            return ok
 
         batch = max(1, t.size // 4)
         accepted = False
@@ -327,6 +336,7 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
     Returns ``(curve, knots_removed)``."""
     between = _between_reference(prob)
     shape0 = []  # curvature_shape(written), computed when a trial first needs it
+    judged = {}
     keep_tol = keep * prob.tol
     anchors = np.asarray(anchors, dtype=float)
     current, removed = written, 0
@@ -338,6 +348,12 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
         won = None
 
         def judge(knots):
+            key = _knot_key(prob, knots)
+            if key not in judged:  # a proposal made before: the same refit and verdict
+                judged[key] = _judge(knots)
+            return judged[key]
+
+        def _judge(knots):
             try:
                 trial = _fit_with_knots(prob, knots)
             except SchoenbergWhitneyError:
@@ -378,6 +394,14 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
             break
         current, removed = won, removed + 1
     return current, removed
+
+
+def _knot_key(prob: _RegionProblem, knots) -> bytes:
+    """The interior knots as :func:`~.fit_problem._fit_with_knots` fits them (rounded as the
+    writer rounds them, sorted, merged): two proposals with one key are the same refit."""
+    k = np.asarray(knots, dtype=float)
+    k = np.unique(prob.quantizer.knots(k)) if prob.quantizer else np.unique(k)
+    return k.tobytes()
 
 
 def _between_offset(curve: NurbsCurve, between) -> float:
