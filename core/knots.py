@@ -223,8 +223,19 @@ control points need it). ``0.9`` won nowhere on bench/compare_methods.py --quick
 2x10^4-line raster, for another refit per region."""
 
 
+def _curvature_samples(curve: NurbsCurve, per_span: int = 20):
+    """``(u, k)``: the curvature of ``curve`` at ``per_span`` parameters per knot span (from
+    each span's start) and at the domain's end."""
+    a, b = curve.domain
+    e = np.unique(curve.knots)
+    e = e[(e >= a) & (e <= b)]
+    steps = np.arange(per_span) / per_span
+    u = np.concatenate([(e[:-1, None] + steps * np.diff(e)[:, None]).ravel(), e[-1:]])
+    return u, curve.curvature(u)
+
+
 def curvature_knots(curve: NurbsCurve, n_interior: int, power: float, per_span: int = 20,
-                    floor: float = 0.05) -> np.ndarray:
+                    floor: float = 0.05, samples=None) -> np.ndarray:
     """``n_interior`` knots on ``curve``'s domain that equidistribute ``k^power``, ``k`` the
     curvature of ``curve`` sampled ``per_span`` times per knot span (trapezoidal integral in the
     curve's parameter), floored at ``floor`` times its mean so that no straight stretch goes
@@ -232,7 +243,8 @@ def curvature_knots(curve: NurbsCurve, n_interior: int, power: float, per_span: 
     from third-derivative jumps at the current knots (and so inherits their irregularity), the
     curvature is a smooth density on any smooth curve: with the chord-length parameter of the
     fitter, ``power = 3/4`` is the arc-length rule ``|d^4C/ds^4|^(1/4) = k^(3/4)`` of a curve of
-    slowly varying curvature. Empty for ``n_interior <= 0``.
+    slowly varying curvature. Empty for ``n_interior <= 0``. ``samples``: the
+    :func:`_curvature_samples` of ``curve`` at ``per_span``, when the caller has them.
 
     Examples
     --------
@@ -243,14 +255,10 @@ def curvature_knots(curve: NurbsCurve, n_interior: int, power: float, per_span: 
     >>> bool(np.abs(np.diff(np.r_[0.0, k, 10 * np.pi]) - 2 * np.pi).max() < 0.05)
     True
     """
-    a, b = curve.domain
     if n_interior <= 0:
         return np.zeros(0)
-    e = np.unique(curve.knots)
-    e = e[(e >= a) & (e <= b)]
-    steps = np.arange(per_span) / per_span
-    u = np.concatenate([(e[:-1, None] + steps * np.diff(e)[:, None]).ravel(), e[-1:]])
-    q = np.maximum(curve.curvature(u), 0.0) ** power
+    u, k = _curvature_samples(curve, per_span) if samples is None else samples
+    q = np.maximum(k, 0.0) ** power
     q = np.maximum(q, floor * max(float(q.mean()), 1e-300))
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * np.diff(u))])
     return np.interp(np.linspace(0.0, cum[-1], n_interior + 2)[1:-1], cum, u)
@@ -379,15 +387,16 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
                 # iterate only from a trial that came near: one that leaves the between
                 # reference by more than REDISTRIBUTE_ITERATE times its allowance has its k - 1
                 # knots misplaced by more than the estimate corrects (never won when measured)
-                if i + 1 < tries and (_between_offset(written_trial, between)
-                                      > REDISTRIBUTE_ITERATE * BETWEEN_KEEP * prob.tol):
+                if i + 1 < tries and not _within_between(written_trial, between,
+                                                         REDISTRIBUTE_ITERATE * prob.tol):
                     break
                 source = trial
             if won is not None:
                 break
         if won is None:
+            samples = _curvature_samples(current)  # one sampling for every power
             for power in CURVATURE_POWERS:
-                _, won, _ = judge(curvature_knots(current, k - 1, power))
+                _, won, _ = judge(curvature_knots(current, k - 1, power, samples=samples))
                 if won is not None:
                     break
         if won is None:
@@ -402,17 +411,6 @@ def _knot_key(prob: _RegionProblem, knots) -> bytes:
     k = np.asarray(knots, dtype=float)
     k = np.unique(prob.quantizer.knots(k)) if prob.quantizer else np.unique(k)
     return k.tobytes()
-
-
-def _between_offset(curve: NurbsCurve, between) -> float:
-    """The largest normal offset of the curve from the reference between the points
-    (:func:`_between_reference`; 0 without one): the figure :func:`_within_between` bounds."""
-    if between is None:
-        return 0.0
-    us, ref, tangent = between
-    diff = curve(us) - ref
-    diff -= np.einsum("ij,ij->i", diff, tangent)[:, None] * tangent
-    return float(np.linalg.norm(diff, axis=1).max(initial=0.0))
 
 
 def _within_between(curve: NurbsCurve, between, tol: float) -> bool:
