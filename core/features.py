@@ -208,8 +208,8 @@ def _prominences(k: np.ndarray, peaks: np.ndarray) -> np.ndarray:
     return v - np.maximum(range_min(lo, peaks), range_min(peaks, hi))
 
 
-def _curvature_and_noise(p: np.ndarray, resolution: float):
-    kappa = 1.0 / three_point_radius(p)
+def _curvature_and_noise(p: np.ndarray, resolution: float, radius=None):
+    kappa = 1.0 / (three_point_radius(p) if radius is None else radius)
     noise = np.zeros_like(kappa)
     if p.shape[0] > 2:
         d = np.diff(p, axis=0)
@@ -223,7 +223,7 @@ def _curvature_and_noise(p: np.ndarray, resolution: float):
 
 
 def curvature_maxima(points, inflections=None, *, resolution=DEFAULT_RESOLUTION, noise_factor=1.0,
-                     min_prominence=0.5) -> np.ndarray:
+                     min_prominence=0.5, radius=None) -> np.ndarray:
     """Curvature maxima between inflections (and between the ends and the inflections).
 
     Parameters
@@ -239,6 +239,9 @@ def curvature_maxima(points, inflections=None, *, resolution=DEFAULT_RESOLUTION,
         Besides the largest significant maximum of each stretch, keep every significant maximum
         whose prominence is at least ``min_prominence`` times its curvature. ``None``: the
         paper's rule, only the largest of each stretch.
+    radius : ndarray, shape (m,), optional
+        :func:`~nurbspost.core.smoothing.three_point_radius` of ``points`` when the caller has
+        it (not computed again).
 
     Returns
     -------
@@ -270,7 +273,7 @@ def curvature_maxima(points, inflections=None, *, resolution=DEFAULT_RESOLUTION,
         raise ValueError(f"inflection index {int(bad)} outside 0..{m - 1}")
     if m < 3:
         return np.empty(0, dtype=np.int64)
-    kappa, noise = _curvature_and_noise(p, resolution)
+    kappa, noise = _curvature_and_noise(p, resolution, radius)
     floor = noise_factor * noise
     breaks = np.unique(np.concatenate([[0, m - 1], infl]))
     # stretch boundaries are walls: a maximum must fall off on both sides inside its stretch
@@ -295,7 +298,8 @@ def curvature_maxima(points, inflections=None, *, resolution=DEFAULT_RESOLUTION,
 
 
 def feature_points(points, preset_mask=None, *, inflections=None, maxima=None,
-                   resolution=DEFAULT_RESOLUTION, noise_factor=1.0, min_prominence=0.5) -> np.ndarray:
+                   resolution=DEFAULT_RESOLUTION, noise_factor=1.0, min_prominence=0.5,
+                   radius=None) -> np.ndarray:
     """Initial feature set of a segment region (paper 1.3.1).
 
     Start, end, curvature-smoothing preset points, inflections and curvature maxima.
@@ -310,6 +314,8 @@ def feature_points(points, preset_mask=None, *, inflections=None, maxima=None,
         Precomputed :func:`inflection_points` / :func:`curvature_maxima`; computed when omitted.
     resolution, noise_factor, min_prominence
         Passed to :func:`inflection_points` and :func:`curvature_maxima`.
+    radius : ndarray, shape (m,), optional
+        The points' three-point radii, passed to :func:`curvature_maxima`.
 
     Returns
     -------
@@ -337,7 +343,7 @@ def feature_points(points, preset_mask=None, *, inflections=None, maxima=None,
     inflections = np.asarray(inflections, dtype=np.int64).ravel()
     if maxima is None:
         maxima = curvature_maxima(p, inflections, resolution=resolution, noise_factor=noise_factor,
-                                  min_prominence=min_prominence)
+                                  min_prominence=min_prominence, radius=radius)
     for name, idx in (("inflections", inflections), ("maxima", np.asarray(maxima, dtype=np.int64).ravel())):
         if idx.size and (idx.min() < 0 or idx.max() > m - 1):
             raise ValueError(f"{name} index {int(idx[(idx < 0) | (idx > m - 1)][0])} outside 0..{m - 1}")

@@ -134,6 +134,13 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
     if method not in ("paper", "lsq"):
         raise ValueError(f"method must be 'paper' or 'lsq', got {method!r}")
 
+    radii = {}  # three_point_radius of the points and of the smoothed targets, computed once
+
+    def radius_of(q):
+        if id(q) not in radii:
+            radii[id(q)] = (q, three_point_radius(q))  # q kept: its id stays its own
+        return radii[id(q)][1]
+
     def problem(targets, interpolate, features):
         u = chord_parameters(targets, features if method == "paper" else None, exponent)
         if quantizer:  # a domain end that the knot rounding keeps
@@ -144,7 +151,7 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
             start_tangent = np.asarray(start_direction, dtype=float) * speed
         kappa_allow = np.inf
         if curvature_factor and m >= 3:
-            inv_r = 1.0 / three_point_radius(targets)[1:-1]
+            inv_r = 1.0 / radius_of(targets)[1:-1]
             kappa_allow = curvature_factor * max(float(inv_r.max()), 1e-3)
         return _RegionProblem(pts, targets, u, tol, quantizer, interpolate, start_tangent,
                               bow_check=bow_check, sagitta_cap=sagitta_cap,
@@ -165,23 +172,25 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
         feature_res = max(DEFAULT_RESOLUTION, noise)
         if r_c and shift > 0 and m >= 3:
             resolution = max(quantizer.step_mm if quantizer else 0.001, noise)
-            targets, moved = preset_points(pts, r_c, shift, min_sagitta=2.0 * resolution)
+            targets, moved = preset_points(pts, r_c, shift, min_sagitta=2.0 * resolution,
+                                           radius=radius_of(pts))
             # a bend is real when the wider circle (neighbours two away) is tight too; one made
             # by noise in the points vanishes there (its sagitta does not grow with the chord)
             spurious = moved & ~(wide_three_point_radius(pts) < 2.0 * r_c)
             targets[spurious] = pts[spurious]
             moved = moved & ~spurious
-            mask = sharpest_of_runs(moved, three_point_radius(pts))
+            mask = sharpest_of_runs(moved, radius_of(pts))
 
         def later():
             # built as they are needed: an attempt's feature points are computed only when the
             # attempts before it failed (the same attempts, in the same order)
             if mask.any():
-                yield targets, np.flatnonzero(mask), feature_points(targets, mask,
-                                                                    resolution=feature_res)
+                yield targets, np.flatnonzero(mask), feature_points(
+                    targets, mask, resolution=feature_res, radius=radius_of(targets))
             # without the smoothing step, when the shifted points leave too little of the
             # tolerance
-            plain = feature_points(pts, resolution=feature_res)
+            plain = feature_points(pts, resolution=feature_res,
+                                   radius=radius_of(pts) if m >= 2 else None)
             yield pts, none, plain
             if len(plain) > 2:  # from the end points alone, when noise made spurious features
                 yield pts, none, np.array([0, m - 1])

@@ -140,7 +140,7 @@ def min_radius_from_feed(feed_mm_min, normal_accel_mm_s2=DEFAULT_NORMAL_ACCEL):
     return float(r) if r.ndim == 0 else r
 
 
-def preset_points(points, min_radius, max_shift, min_sagitta=0.0):
+def preset_points(points, min_radius, max_shift, min_sagitta=0.0, radius=None):
     """Curvature-smoothing preset points: lift three-point radii below ``min_radius``.
 
     For each interior point in path order (with its already adjusted predecessor): if the
@@ -164,6 +164,9 @@ def preset_points(points, min_radius, max_shift, min_sagitta=0.0):
         alone: the three-point radius ``R ~ c^2 / (8 h)`` then measures the rounding of the
         coordinates, not the path (relative error ``~ resolution / h``). The fitter passes twice
         the coordinate resolution.
+    radius : ndarray, shape (m,), optional
+        :func:`three_point_radius` of ``points``, when the caller has it (it is not computed
+        again; the caller's computation validated the points).
 
     Returns
     -------
@@ -195,7 +198,8 @@ def preset_points(points, min_radius, max_shift, min_sagitta=0.0):
     if not (np.isfinite(xi) and xi >= 0):
         raise ValueError(f"max_shift must be a finite number >= 0, got {max_shift!r}")
     m, ndim = p.shape
-    radius = three_point_radius(p)  # validates distinct points
+    if radius is None:
+        radius = three_point_radius(p)  # validates distinct points
     out = p.copy()
     mask = np.zeros(m, dtype=bool)
     if m < 3 or xi == 0.0:
