@@ -135,7 +135,7 @@ def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16
 
         def attempt(drop):
             knots = np.sort(np.delete(t, drop))
-            key = _knot_key(prob, knots)
+            key = knots.tobytes()  # t: the written knots, exact; one subset, one key
             if key in failed:  # the same refit and verdict as before
                 return None
             ok = None
@@ -344,7 +344,6 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
     Returns ``(curve, knots_removed)``."""
     between = _between_reference(prob)
     shape0 = []  # curvature_shape(written), computed when a trial first needs it
-    judged = {}
     keep_tol = keep * prob.tol
     anchors = np.asarray(anchors, dtype=float)
     current, removed = written, 0
@@ -356,12 +355,6 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
         won = None
 
         def judge(knots):
-            key = _knot_key(prob, knots)
-            if key not in judged:  # a proposal made before: the same refit and verdict
-                judged[key] = _judge(knots)
-            return judged[key]
-
-        def _judge(knots):
             try:
                 trial = _fit_with_knots(prob, knots)
             except SchoenbergWhitneyError:
@@ -403,14 +396,6 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
             break
         current, removed = won, removed + 1
     return current, removed
-
-
-def _knot_key(prob: _RegionProblem, knots) -> bytes:
-    """The interior knots as :func:`~.fit_problem._fit_with_knots` fits them (rounded as the
-    writer rounds them, sorted, merged): two proposals with one key are the same refit."""
-    k = np.asarray(knots, dtype=float)
-    k = np.unique(prob.quantizer.knots(k)) if prob.quantizer else np.unique(k)
-    return k.tobytes()
 
 
 def _within_between(curve: NurbsCurve, between, tol: float) -> bool:
