@@ -27,6 +27,7 @@ one (a region and a chain, end to end), which is the fitter's public face.
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import replace
 
@@ -44,7 +45,9 @@ from .joins import _decide_runs, _pay_for_runs, g06_2_line_cost, join_curves, jo
 NOISE_AWARE = True
 """Fit regions whose points zig-zag beyond their rounding a second time, bends and features
 judged at the noise the points show (:func:`.vertices.noise_offset`); the fewer control points
-win (:func:`fit_region`)."""
+win (:func:`fit_region`). The second fit is not run when its attempts (targets, interpolated
+points, features) are those the first fit made, up to the one that decided it: it would be the
+same fit, and a tie keeps the first (qa's cases: 9 of the 40 regions that reach the test)."""
 NOISE_MIN_POINTS = 50
 """... regions of at least this many points: noise makes the knots of densely sampled regions
 (qa's dense_noise: 0.01 mm steps, 1000-point regions); short regions have few features anyway,
@@ -196,10 +199,13 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
                 yield pts, none, np.array([0, m - 1])
         return later(), dict(preset_points=int(mask.sum()), moved_points=int(moved.sum()))
 
-    def run(attempts, st):
-        """The first attempt that fits: ``(res, prob, written, iters)``; ``st`` gets its stats."""
+    def run(attempts, st, tried=None):
+        """The first attempt that fits: ``(res, prob, written, iters)``; ``st`` gets its stats,
+        ``tried`` (a list) the attempts made."""
         res = prob = written = iters = None
         for k, (targets, interpolate, features) in enumerate(attempts):
+            if tried is not None:
+                tried.append((targets, interpolate, features))
             prob = problem(targets, interpolate, features)
             if method == "paper":
                 res = refine_by_median(prob, features)
@@ -230,7 +236,8 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
     if method == "paper":
         attempts, st = paper_attempts(0.0)
         st = {**stats, **st}
-        res, prob, written, iters = run(attempts, st)
+        tried = []
+        res, prob, written, iters = run(attempts, st, tried)
         # noise-aware: points that zig-zag more than their rounding explains are also fitted
         # with their bends and features judged at the grid step that would explain it
         # (noise_offset); the fewer control points win, the grid's fit on a tie
@@ -238,7 +245,18 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
         if noise > min(DEFAULT_RESOLUTION, quantizer.step_mm if quantizer else 0.001):
             attempts_n, st_n = paper_attempts(noise)
             st_n = {**stats, **st_n, "noise_um": round(1e3 * noise, 3)}
-            res_n, prob_n, written_n, iters_n = run(attempts_n, st_n)
+            # attempts judged at the noise that equal those the grid's fit made, up to the one
+            # that decided it, give the same fit: it cannot win (a tie keeps the grid's)
+            rest = iter(attempts_n)
+            head = list(itertools.islice(rest, len(tried)))
+            same = len(head) == len(tried) and all(
+                all(np.array_equal(x, y) for x, y in zip(a, b)) for a, b in zip(head, tried))
+            if same and res is None:  # the grid's failed them all: no attempt more either
+                head += list(itertools.islice(rest, 1))
+                same = len(head) == len(tried)
+            res_n = None
+            if not same:
+                res_n, prob_n, written_n, iters_n = run(itertools.chain(head, rest), st_n)
             if res_n is not None and (res is None or written_n.n_control < written.n_control):
                 res, prob, written, iters, st = res_n, prob_n, written_n, iters_n, st_n
                 st["noise_aware"] = True
