@@ -324,8 +324,9 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
     of the reference: the estimate corrects knots that are nearly right; from a trial that far
     off (its ``k - 1`` knots cannot follow the curve), the next one was never the winner in
     what was measured (2x10^4- and 10^5-line rasters of bench_fit, bench/compare_methods.py
-    --quick: the same knots and control points everywhere, the wins came from trials within
-    1.8x of it), and 28 % of the redistribution refits go.
+    --quick: the same knots and control points bit for bit, the wins came from trials within
+    1.8x of it; of qa's 71 programs one curve of powermill.nc takes other knots for the same
+    count), and 28 % of the redistribution refits go.
     When neither wins, the knots are placed by the curve's own curvature instead
     (:func:`curvature_knots` with each of :data:`CURVATURE_POWERS`), judged the same way. The
     next count is tried while one is won.
