@@ -106,9 +106,12 @@ Speed and memory
 
 Errors
     Malformed numbers (``X1.2.3``, ``X-``), a letter without a number (outside the lenient
-    cases), stray characters, unclosed ``(`` comments, parameters and expressions (``#1``,
-    ``[..]``: not supported), repeated axis or parameter words, conflicting G codes of one modal
-    group, invalid arcs, malformed G06.2 curves. Axis words before any motion mode are read
+    cases), stray characters (a ``#`` or ``[`` that is no variable, assignment or expression
+    value), unclosed ``(`` comments, repeated axis or parameter words, conflicting G codes of
+    one modal group, invalid arcs, malformed G06.2 curves. Controller-language lines (macro
+    variables ``#101=5``, ``G1 X#101``, Sinumerik ``R1=5``, ``CYCLE832(..)``...) are not
+    errors: they pass through as written and the reader does not follow them
+    (:class:`~nurbspost.gcode.tokens.LanguageLine`, :mod:`.flow`). Axis words before any motion mode are read
     as a rapid (Fanuc's power-up G00); a bare ``;`` (Fanuc's end-of-block mark) is no comment.
 
 Numbers are read as in LinuxCNC/grbl (``X1`` is 1 mm); the Fanuc convention of reading a number

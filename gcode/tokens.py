@@ -123,6 +123,8 @@ _EXTENDED = re.compile(r"\s*[A-Z_][A-Z0-9_]{3,}(?=[\s;]|$)")   # Klipper-style c
 _ASSIGNED_NUMBER = re.compile(
     r"(?<![A-Za-z0-9_.])([A-Za-z])\s*=\s*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+))(?=[\s;(]|$)")
 _STRING = re.compile(r'"[^"]*"?')
+_VARIABLE = re.compile(r"#\s*(?:[0-9]|<)")                        # X#101, Z#<depth>
+_ASSIGNMENT = re.compile(r"#\s*(?:[0-9]+|<[^>]*>)\s*=")          # #101 = ..
 _LANG_G = re.compile(r"(?<![A-Za-z0-9_.])[Gg]\s*([0-9]+(?:\.[0-9]+)?)(?![A-Za-z0-9_.])")
 _LANG_F = re.compile(r"(?<![A-Za-z0-9_.])[Ff](?=\s*[=0-9.+-])")
 _LANG_KEYWORD = re.compile(r"\s*(?:[Nn]\s*[0-9]+\s*)?([A-Za-z_][A-Za-z0-9_]+)")
@@ -132,7 +134,8 @@ _LANG_KEYWORD = re.compile(r"\s*(?:[Nn]\s*[0-9]+\s*)?([A-Za-z_][A-Za-z0-9_]+)")
 class LanguageLine:
     """What the reader keeps of a line in a controller's programming language (Sinumerik
     ``CYCLE832(..)``, ``T="EM6"``, ``MSG("..")``, ``R1=5``, ``X=R1``, ``G0 SUPA Z0``, ``IF ..
-    GOTOF``, labels ``LBL1:``): the line is passed through as written and the reader does not
+    GOTOF``, labels ``LBL1:``; Fanuc macro B / LinuxCNC ``#101=5``, ``G1 X#101 Y[#2*2]``): the
+    line is passed through as written and the reader does not
     follow it (every axis unanchored after it, :mod:`.flow`). ``gcodes``: its plain G words
     (their modes are applied or left undecided), ``feed``: whether it sets the feed,
     ``keyword``: its first name (``MCALL`` switches modal cycle calls), ``rest``: whether
@@ -148,11 +151,13 @@ def _language_start(s: str, m) -> bool:
     """Whether the letter of token ``m`` (a letter without a number) starts a
     controller-language construct: a name in capitals (``SOFT``, ``CYCLE832``, ``MSG``,
     ``IF``; CAM systems write Sinumerik code in capitals, and a lower-case run such as
-    ``X1 abc`` stays an error), an assignment or a string (``T="EM6"``, ``X=R1``)."""
+    ``X1 abc`` stays an error), an assignment or a string (``T="EM6"``, ``X=R1``), a macro
+    variable or expression as its value (Fanuc/LinuxCNC ``X#101``, ``Z[#1+2]``)."""
     nxt = s[m.start() + 1:m.start() + 2]
     if s[m.start()].isupper() and (nxt.isupper() or nxt == "_"):
         return True
-    return s[m.end():m.end() + 1] in ('=', '"')
+    after = s[m.end():m.end() + 1]
+    return after in ('=', '"', '[') or _VARIABLE.match(s, m.end()) is not None
 
 
 def _language_line(s: str) -> LanguageLine:
@@ -318,8 +323,11 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
                 c = stray
                 if c in '="':
                     raise _Language                 # R1=5, a string
+                if c == "#" and _ASSIGNMENT.match(s, m.start()):
+                    raise _Language                 # #100=5, #<depth> = 2 (macro variables)
                 if c in "#[]":
-                    fail("parameters and expressions (#, [ ]) are not supported")
+                    fail(f"unexpected {c!r} (no variable assignment or axis value) in "
+                         f"{_run_around(s, m.start())!r}")
                 if c == "(":
                     fail("unclosed comment '('")
                 if c == ")":

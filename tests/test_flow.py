@@ -250,3 +250,18 @@ def test_classic_mac_line_endings_kept_in_every_format(tmp_path, fmt):
     assert "\n" not in data and data.endswith("M30\r")
     assert len(data.split("\r")) < len(text.split("\r"))     # something was fitted
     assert verify_texts(text, data, TOL).ok
+
+
+MACRO_LINES = ["#101=5.", "#<depth> = -2", "G1 X#101 Y[#102*2]", "IF [#1 GT 2] GOTO 600",
+               "WHILE [#1 LT 5] DO1", "END1"]
+
+
+@pytest.mark.parametrize("line", MACRO_LINES)
+def test_macro_lines_pass_through_and_fitting_resumes(tmp_path, line):
+    text = ("G21 G90 G94\nG0 X0 Y0 Z5\n" + line + "\nG1 X20 Y0 Z0 F300\n"
+            + "\n".join(_arc()) + "\nM30\n")
+    out = _fit(tmp_path, text)
+    assert line in out.splitlines() and out.count("G06.2") >= 1
+    blocks = read_program(text).blocks
+    assert not blocks[3].fittable          # the first move after it starts unanchored
+    assert verify_texts(text, out, TOL).ok

@@ -529,7 +529,8 @@ def test_state_copy_per_block_and_read_only_positions():
     ("G1 X1 Y\n", 1),
     ("G1 X1\nG1 X2 @\n", 2),
     ("G1 X1 #1\n", 1),
-    ("G1 X[1+2]\n", 1),
+    ("G1 X1 [2]\n", 1),
+    ("G1 X1 Y#\n", 1),
     ("G1 X1 (open\n", 1),
     ("G1 X1 )\n", 1),
     ("G1 X1\nG1 X1 X2\n", 2),
@@ -552,7 +553,7 @@ def test_malformed_input_errors(bad, line):
 def test_error_messages_name_the_problem():
     assert "X1.2.3" in str(err("G1 X1.2.3\n"))
     assert "without a number" in str(err("G1 X-\n"))
-    assert "not supported" in str(err("#1=5\n"))
+    assert "unexpected '#'" in str(err("G1 X1 #1\n"))
 
 
 # ---------------------------------------------------------------------------------------------
