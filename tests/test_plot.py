@@ -72,7 +72,7 @@ def test_plot_without_matplotlib_is_a_one_line_error(tmp_path, programs, monkeyp
 def test_plot_malformed_input(tmp_path, programs):
     a, _ = programs
     bad = tmp_path / "bad.nc"
-    bad.write_text("G21\nG1 X1 F100\nG1 Y#1\n")
+    bad.write_text("G21\nG1 X1 F100\nG1 Y1.2.3\n")
     res = CliRunner().invoke(cli, ["plot", str(a), str(bad), "-o", str(tmp_path / "x")])
     assert res.exit_code == 1 and f"{bad}:3:" in res.output
 
