@@ -12,7 +12,8 @@ chain, not by the program.
 Cut rule
     A segment ends before a block that moves (``motion`` not None) and that no chain can hold
     (neither ``fittable``, the three-axis chains' rule, nor eligible for a tool chain,
-    ``gcode.rotary._eligible``): a rapid, say. So every chain (three-axis or tool chain) lies
+    ``gcode.rotary._eligible``), and not inside a multi-block curve of the input
+    (``gcode.program.inside_curve``): a rapid, say. So every chain (three-axis or tool chain) lies
     in one segment with the block before it (the rotary decimals and coordinate decimals read
     it), and the search of a dialect's context line for the move into a chain
     (``output_lines``) stops at that moving block, as it does in the whole program. The
@@ -48,7 +49,8 @@ import numpy as np
 from ..core.errors import FitCheckError, InputError
 from ..gcode.dialects import writer_for
 from ..gcode.model import Program
-from ..gcode.program import _last_path_statement, chain_lines, coordinate_decimals, output_lines
+from ..gcode.program import (_last_path_statement, chain_lines, coordinate_decimals,
+                             inside_curve, output_lines)
 from ..gcode.reader import read_program
 from ..gcode.rotary import _eligible
 from ..gcode.verify import verify_programs
@@ -60,9 +62,11 @@ SEGMENT = 1 << 12
 """Blocks read before a segment may end (at the next cut, see the module text)."""
 
 
-def _cuts(b) -> bool:
-    """Whether a segment may end before block ``b`` (see the module text)."""
-    return b.motion is not None and not b.fittable and not _eligible(b)
+def _cuts(b, prev) -> bool:
+    """Whether a segment may end before block ``b``, after block ``prev`` (see the module
+    text; never inside a multi-block curve of the input, whose lines stay together)."""
+    return (b.motion is not None and not b.fittable and not _eligible(b)
+            and not inside_curve(prev))
 
 
 def _num(v: float) -> str:
@@ -183,7 +187,7 @@ def fit_rotary_blocks(blocks, filename: str, options: FitOptions, write, *, on_p
             st.origin = b.start
         if "=" in b.text and _states_vector(b.text):
             raise NeedsWholeProgram(b.line_no)
-        if len(buf) >= segment and _cuts(b):
+        if len(buf) >= segment and _cuts(b, buf[-1]):
             flush(buf)
             buf = []
         buf.append(b)

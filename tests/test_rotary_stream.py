@@ -60,7 +60,20 @@ def _program(nl="\n") -> str:
     for a, b in zip(q[:-1], q[1:]):
         L = float(np.linalg.norm(b[:3] - a[:3]))
         lines.append(rot(b) + f" F{1500.0 / L:.4f}")
-    lines += ["G94", "G00 Z30.", "(3+2)"]
+    lines += ["G94", "G00 Z30."]
+    # an input G06.2 curve of 40 control points, a chain straight after it (a dialect's
+    # context line goes before the curve, never between its lines: no segment ends inside it)
+    n = 40
+    knots = [0] * 4 + list(range(1, n - 3)) + [n - 3] * 4
+    cps = [(2.0 * i, -10.0 + 3 * math.sin(i / 4), 1.0) for i in range(n)]
+    lines.append("G00 X0. Y-10. Z1.")
+    lines.append(f"G06.2 P4 K{knots[0]} X{cps[0][0]:.3f} Y{cps[0][1]:.3f} Z1. F800")
+    for k, c in zip(knots[1:n], cps[1:]):
+        lines.append(f"K{k} X{c[0]:.3f} Y{c[1]:.3f}")
+    lines += [f"K{k}" for k in knots[n:]]
+    x0, y0 = cps[-1][0], float(f"{cps[-1][1]:.3f}")
+    lines += [f"G01 X{x0 + 0.3 * i:.3f} Y{y0 + math.sin(0.3 * i / 3):.3f}" for i in range(1, 60)]
+    lines += ["G00 Z30.", "(3+2)"]
     lines.append("G00 X0. Y0. Z2. A30. C45.")
     for i in range(1, 80):
         x = 0.4 * i
@@ -86,7 +99,8 @@ def test_segments_give_the_bytes_and_report_of_the_whole_path(fmt, nl, kw, monke
     whole = fit_program_whole(prog, opts)
     cuts = []
     real = rotary_stream._cuts
-    monkeypatch.setattr(rotary_stream, "_cuts", lambda b: real(b) and not cuts.append(b))
+    monkeypatch.setattr(rotary_stream, "_cuts",
+                        lambda b, prev: real(b, prev) and not cuts.append(b))
     out = []
     rep, fits = fit_rotary_blocks(iter(prog.blocks), "r.nc", opts, out.append, segment=30,
                                   units=lambda: prog.units, keep_fits=True)
@@ -99,11 +113,13 @@ def test_segments_give_the_bytes_and_report_of_the_whole_path(fmt, nl, kw, monke
     for k in wr:
         if k in ("seconds", "regions"):
             continue
-        if k in ("max_deviation_mm", "max_path_deviation_mm") and fmt == "g5":
-            # the whole path sweeps the whole output, the stream each chain's: both bounds
-            # within the promise, a few nm apart
-            assert rep[k] <= (opts.tol if k == "max_deviation_mm" else opts.band)
-            assert abs(rep[k] - wr[k]) < 2e-5, k
+        if k in ("max_deviation_mm", "max_path_deviation_mm", "max_angle_deviation_deg"):
+            # the whole path sweeps the whole output where its curves do not pair with the
+            # fitted pieces (g5; the input's own G06.2 curve here), the stream measures each
+            # chain's: both bounds within the promise, a few nm apart
+            limit = {"max_deviation_mm": opts.tol, "max_path_deviation_mm": opts.band,
+                     "max_angle_deviation_deg": opts.angle_tol}[k]
+            assert 0 <= rep[k] <= limit and abs(rep[k] - wr[k]) <= 0.02 * limit, k
             continue
         assert rep[k] == wr[k], k
     assert _untimed(rep["regions"]) == _untimed(wr["regions"])
