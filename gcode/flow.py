@@ -117,6 +117,27 @@ def moves_unanchored(relative, cur, new) -> bool:
     return False
 
 
+SUBPROGRAM_UNDECIDED = frozenset({"distance", "motion", "feed"})
+"""What a subprogram body after the main program must state before anything in it is fitted:
+the caller's distance mode, motion mode and feed at the call are not known here."""
+
+
+def subprogram_start(it) -> None:
+    """An ``O`` number after the main program's end (``M30``/``M2``) starts a subprogram
+    (Fanuc and Haas keep ``M98 P``/``M97 P`` bodies after the main program): the interpreter
+    ``it`` reads on, its body can be fitted like any other. The position at the call is not
+    known (every axis unanchored, as after any ``O`` number) nor are the caller's distance
+    mode, motion mode and feed (:data:`SUBPROGRAM_UNDECIDED`: nothing is fitted until the body
+    states them). Units, plane and feed mode are taken from the main program's end (the
+    assumption: a program's subprograms run in its units and plane; a body in G93 is never
+    fitted anyway). Lines after the end stay leniently read (a malformed one is kept as
+    written, as before)."""
+    it.ended = False
+    it.after_end = True
+    it.relative.update(range(6))
+    it.undecided.update(SUBPROGRAM_UNDECIDED)
+
+
 def language_modes(it, line, state) -> None:
     """Apply a controller-language line (:class:`~.tokens.LanguageLine`) to the interpreter
     ``it`` and the block's modal ``state``: ``MCALL`` with a cycle switches modal calls on

@@ -6,7 +6,7 @@ not take (moved here unchanged to keep one idea per file)."""
 from __future__ import annotations
 
 from .elements import _line
-from .flow import (MACRO_MODAL_OFF, MACRO_MODAL_ON, is_call, language_modes, is_target, moves_unanchored,
+from .flow import (MACRO_MODAL_OFF, MACRO_MODAL_ON, is_call, language_modes, subprogram_start, is_target, moves_unanchored,
                    unanchor_after)
 from .modal import (_ARC_LETTERS, _AXIS_CONSUMING, _BASIC, _CYCLES, _GROUP, _NAN, _OTHER_MOTION,
                     _PROGRAM_END, _TRANSFORM_ON)
@@ -28,7 +28,10 @@ class GeneralPathMixin:
                 if got is not None:
                     return got
         if tk is None:
-            tk = _careful_tokens(raw, line_no, self.filename, lenient=self.ended)
+            tk = _careful_tokens(raw, line_no, self.filename,
+                                 lenient=self.ended or self.after_end)
+        if self.ended and not tk.opaque and tk.params and "O" in tk.params:
+            subprogram_start(self)          # O2001 after M30: a subprogram body follows
         words = None if tk.words is None else tuple(tk.words)     # None: built lazily
         comments = tuple(tk.comments)
         if self.targets and is_target(tk.params, self.targets):

@@ -46,6 +46,7 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
         self.tool = ("G49", None)
         self.curve = None
         self.ended = False
+        self.after_end = False             # a subprogram after the main program's end
         self.ever_g20 = False
         # the reading state between calls of :meth:`lines` (the run reader of
         # :mod:`.runs` reads and sets it too)

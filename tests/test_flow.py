@@ -265,3 +265,24 @@ def test_macro_lines_pass_through_and_fitting_resumes(tmp_path, line):
     blocks = read_program(text).blocks
     assert not blocks[3].fittable          # the first move after it starts unanchored
     assert verify_texts(text, out, TOL).ok
+
+
+def _main_and_sub(body_head):
+    return ("O2000\nG21 G90 G94 G17\nG0 X0 Y0 Z5\nM98 P2001\nG52 X40 Y0\nM98 P2001\nM30\n"
+            "O2001 (SUB)\n" + body_head + "G1 X20 Y0 Z0 F300\n" + "\n".join(_arc())
+            + "\nM99\n")
+
+
+def test_subprogram_after_m30_is_fitted_once_it_states_its_modes(tmp_path):
+    text = _main_and_sub("G90 G0 X20 Y0\n")
+    out = _fit(tmp_path, text)
+    lines = out.splitlines()
+    k = lines.index("O2001 (SUB)")
+    assert "G06.2" in "\n".join(lines[k:]) and lines[:k] == text.splitlines()[:k]
+    assert verify_texts(text, out, TOL).ok
+    # the body does not state G90: the caller's distance mode is unknown, nothing is fitted
+    bare = _main_and_sub("G0 X20 Y0\n")
+    assert _fit(tmp_path, bare, "bare.nc") == bare
+    # lines after M30 stay leniently read: a malformed one is kept, not an error
+    odd = _main_and_sub("G90 G0 X20 Y0\nX1.2.3 ??\n")
+    assert "X1.2.3 ??" in _fit(tmp_path, odd, "odd.nc")
