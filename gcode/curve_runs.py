@@ -30,18 +30,16 @@ path's blocks (``tests/test_curve_runs.py`` compares them field by field).
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
 from ..core.curve import NurbsCurve
 from .model import Block, _frozen6
 from .nurbs_read import G062Curve
-from .runs import _NUM, _spline_open, _split
+from .runs import _NUM, _spline_open, _split, line_runs
 
-BODY_RUN = re.compile(
+BODY_RUN = line_runs(
     r"(?:^[ \t]*(?:[Nn][ \t]*[0-9]+[ \t]*)?"
-    rf"(?:[KkXxYyZzRr][ \t]*{_NUM}[ \t]*)+\r?(?:\n|\Z))+", re.MULTILINE)
+    rf"(?:[KkXxYyZzRr][ \t]*{_NUM}[ \t]*)+\r?(?:\n|\Z))+")
 """Maximal runs of body lines (see the module text)."""
 MIN_BODY = 4
 """Shorter bodies are left to the line path (the numpy calls cost about as much)."""

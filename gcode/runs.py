@@ -41,9 +41,22 @@ from .elements import _line
 from .model import Block, ModalState
 
 _NUM = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)"
-PLAIN_RUN = re.compile(
-    r"(?:^[ \t]*(?:[Nn][ \t]*[0-9]+[ \t]*)?(?:[Gg][ \t]*0*1[ \t]*)?"
-    rf"(?:[XxYyZzFf][ \t]*{_NUM}[ \t]*)+\r?(?:\n|\Z))+", re.MULTILINE)
+_PLAIN_LINES = (r"(?:^[ \t]*(?:[Nn][ \t]*[0-9]+[ \t]*)?(?:[Gg][ \t]*0*1[ \t]*)?"
+                rf"(?:[XxYyZzFf][ \t]*{_NUM}[ \t]*)+\r?(?:\n|\Z))+")
+
+
+def line_runs(lines_pattern: str) -> re.Pattern:
+    """``lines_pattern`` (a ``(?:line)+`` repetition, nothing after it) compiled possessive
+    where Python has it (3.11+): the same matches (nothing follows the repetition to give
+    lines back to) without the matcher's backtracking stack of ~2.3 KB per line of a run
+    (237 MiB for a 10^5-line run: the peak memory of a fit of one long chain)."""
+    try:
+        return re.compile(lines_pattern + "+", re.MULTILINE)
+    except re.error:
+        return re.compile(lines_pattern, re.MULTILINE)
+
+
+PLAIN_RUN = line_runs(_PLAIN_LINES)
 """Maximal runs of plain lines (see the module text)."""
 _HAS_G = re.compile(r"^[ \t]*(?:[Nn][ \t]*[0-9]+[ \t]*)?[Gg]", re.MULTILINE)
 

@@ -349,3 +349,27 @@ def test_g06_2_lines_read_like_the_general_path(monkeypatch):
                 assert np.array_equal(a.element.control_points, b.element.control_points)
                 assert np.array_equal(a.element.weights, b.element.weights)
     assert errors >= 4          # repeated K, negative weight, knots decreasing, no K, ...
+
+
+def test_run_regex_needs_no_memory_per_line():
+    # the run regexes match a long run without a backtracking stack per line (a 10^5-line
+    # run took 237 MiB in the matcher), and find the same runs as the plain repetition
+    import re
+    import sys
+    import tracemalloc
+
+    from nurbspost.gcode.curve_runs import BODY_RUN
+    from nurbspost.gcode.runs import PLAIN_RUN, _PLAIN_LINES
+
+    text = "G1 X0 Y0 F100\n" + "".join(f"X{i * 0.05:.3f} Y{(i % 7) * 0.01:.3f}\n"
+                                       for i in range(20000)) + "M30\n"
+    plain = re.compile(_PLAIN_LINES, re.MULTILINE)
+    assert [m.span() for m in PLAIN_RUN.finditer(text)] == [m.span() for m in
+                                                             plain.finditer(text)]
+    if sys.version_info >= (3, 11):
+        for pat in (PLAIN_RUN, BODY_RUN):
+            tracemalloc.start()
+            spans = [m.span() for m in pat.finditer(text)]
+            peak = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+            assert spans and peak < 1 << 20, peak
