@@ -7,13 +7,13 @@ import random
 import re
 
 import numpy as np
-import pytest
 
 from nurbspost.core.errors import InputError
 from nurbspost.gcode import curve_runs
 from nurbspost.gcode.curve_runs import CurveRun
 from nurbspost.gcode.interpreter import split_lines
 from nurbspost.gcode.reader import read_blocks, read_items
+from test_runs import _read
 from nurbspost.gcode.runs import expand
 from nurbspost.gcode.verify import summarize
 
@@ -90,14 +90,6 @@ def _program(rng, errors=False, curves=12) -> str:
     return "".join(out)
 
 
-def _read(gen):
-    got = []
-    try:
-        for b in gen:
-            got.append(b)
-    except InputError as exc:
-        return got, str(exc)
-    return got, None
 
 
 def _same_curves(a, b):
@@ -208,20 +200,20 @@ def test_each_error_of_the_curve_reader_inside_a_body(monkeypatch):
     good = ("G21 G90 G94\nG0 X0 Y0 Z0\nG1 Z-1 F500\n"
             "G06.2 P4 K0. X0. Y0. Z-1. F1500.\nK0. X1. Y.5\nK0 X2.5 Y1\nK1 X4 Y1.5 Z-.1\n"
             "K1.5 X5 Y2\nK2 X6 Y2.2\nK3 X7\nK3\nK3\nK3\nK3\nG01\nG1 X8 Y2\nM30\n")
-    cases = {"K2 X6 Y2.2": "K0.5 X6 Y2.2",            # decreasing, mid-body
-             "K3\nK3\nK3\nK3\n": "K3\nK3\nK2.5\nK3\n",  # decreasing closing knot
-             "K1.5 X5 Y2": "K1.5 X5 Y2 R0",             # weight
-             "K1 X4 Y1.5": "X4 Y1.5",                   # no knot
-             "K3\nK3\nK3\nK3\nG01": "K3\nK3\nK4 X1\nK3\nK3\nG01",   # point after closing
-             "K0 X2.5": "K0 X2.5 X3",                   # repeated letter
-             "K3\nK3\nK3\nK3\n": "K3\nK3\n",            # unterminated at the next G01
-             "K0. X0. Y0. Z-1. F1500.\nK0. X1. Y.5\nK0 X2.5 Y1\nK1 X4 Y1.5 Z-.1\n"
-             "K1.5 X5 Y2\nK2 X6 Y2.2\nK3 X7\n": "K0. X0. Y0. Z-1. F1500.\nK0. X1. Y.5\n",
-             "K3 X7\nK3\nK3\nK3\nK3": "K3 X7\nK0\nK0\nK0\nK0"}          # empty domain
+    cases = [("K2 X6 Y2.2", "K0.5 X6 Y2.2"),            # decreasing, mid-body
+             ("K3\nK3\nK3\nK3\n", "K3\nK3\nK2.5\nK3\n"),  # decreasing closing knot
+             ("K1.5 X5 Y2", "K1.5 X5 Y2 R0"),             # weight
+             ("K1 X4 Y1.5", "X4 Y1.5"),                   # no knot
+             ("K3\nK3\nK3\nK3\nG01", "K3\nK3\nK4 X1\nK3\nK3\nG01"),   # point after closing
+             ("K0 X2.5", "K0 X2.5 X3"),                   # repeated letter
+             ("K3\nK3\nK3\nK3\n", "K3\nK3\n"),            # unterminated at the next G01
+             ("K0. X0. Y0. Z-1. F1500.\nK0. X1. Y.5\nK0 X2.5 Y1\nK1 X4 Y1.5 Z-.1\n"
+              "K1.5 X5 Y2\nK2 X6 Y2.2\nK3 X7\n", "K0. X0. Y0. Z-1. F1500.\nK0. X1. Y.5\n"),
+             ("K3 X7\nK3\nK3\nK3\nK3", "K3 X7\nK0\nK0\nK0\nK0")]         # empty domain
     seen = set()
     base_err, n = _assert_same(good, monkeypatch)
     assert base_err is None and n == 1
-    for old, new in cases.items():
+    for old, new in cases:
         text = good.replace(old, new, 1)
         assert text != good
         err, _ = _assert_same(text, monkeypatch)

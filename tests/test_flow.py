@@ -165,16 +165,6 @@ SIEMENS_LINES = ['N20 T="EM6" D1', "N60 CYCLE832(0.005,_FINISH,1)", 'N110 MSG("F
                  'WORKPIECE(,"",,"BOX",0,0,-50,-80,0,0,100,100)', "TRANS X10", "RET"]
 
 
-@pytest.mark.parametrize("line", SIEMENS_LINES)
-def test_sinumerik_language_lines_pass_through_and_fitting_resumes(tmp_path, line):
-    text = ("G21 G90 G94\nG0 X0 Y0 Z5\n" + line + "\nG1 X20 Y0 Z0 F300\n"
-            + "\n".join(_arc()) + "\nM30\n")
-    out = _fit(tmp_path, text)
-    assert line in out.splitlines()
-    assert out.count("G06.2") >= 1               # the arc after the line is fitted
-    assert verify_texts(text, out, TOL).ok
-
-
 def test_language_line_unanchors_every_axis():
     # X=R1 moves X to a value the reader cannot know: the first move after it is not fitted
     # (it changes X, unanchored); fitting resumes once X and Y are stated absolutely
@@ -256,12 +246,13 @@ MACRO_LINES = ["#101=5.", "#<depth> = -2", "G1 X#101 Y[#102*2]", "IF [#1 GT 2] G
                "WHILE [#1 LT 5] DO1", "END1"]
 
 
-@pytest.mark.parametrize("line", MACRO_LINES)
-def test_macro_lines_pass_through_and_fitting_resumes(tmp_path, line):
+@pytest.mark.parametrize("line", SIEMENS_LINES + MACRO_LINES)
+def test_language_lines_pass_through_and_fitting_resumes(tmp_path, line):
     text = ("G21 G90 G94\nG0 X0 Y0 Z5\n" + line + "\nG1 X20 Y0 Z0 F300\n"
             + "\n".join(_arc()) + "\nM30\n")
     out = _fit(tmp_path, text)
-    assert line in out.splitlines() and out.count("G06.2") >= 1
+    assert line in out.splitlines()
+    assert out.count("G06.2") >= 1               # the arc after the line is fitted
     blocks = read_program(text).blocks
     assert not blocks[3].fittable          # the first move after it starts unanchored
     assert verify_texts(text, out, TOL).ok

@@ -45,17 +45,20 @@ def _diff(a, b):
     return None
 
 
+def _read(gen):
+    """The blocks a reader generator yields and its error message (None if none)."""
+    got = []
+    try:
+        for b in gen:
+            got.append(b)
+    except InputError as exc:
+        return got, str(exc)
+    return got, None
+
+
 def _both(text, chunk_sizes=(None, 7, 64)):
     """The line path's blocks (or error) and, per chunking, the run reader's."""
-    def run(gen):
-        got = []
-        try:
-            for b in gen:
-                got.append(b)
-        except InputError as exc:
-            return got, str(exc)
-        return got, None
-
+    run = _read
     ref = run(read_blocks(split_lines(text), "t.nc"))
     outs = []
     for size, min_run in [(c, r) for c in chunk_sizes for r in (1, 3, runs.MIN_RUN)]:
