@@ -367,14 +367,7 @@ def fit_chain(points, tol: float, *, method: str = "paper", quantizer: Quantizer
     regions = split_regions(pts, tol, angle_threshold=angle_threshold,
                             ratio_threshold=ratio_threshold, chord_tol=chord_tol)
     sagitta_cap = max(tol, chord_tol or 0.0)
-    bounds: list[tuple[int, int, str]] = []
-    for r, (a, b) in enumerate(np.asarray(regions.bounds)):
-        join = "start" if r == 0 else ("corner" if regions.kinds[r - 1] == "corner" else "smooth")
-        n = b - a + 1
-        k = max(1, int(np.ceil((n - 1) / (max_region_points - 1))))
-        cuts = np.round(np.linspace(a, b, k + 1)).astype(int)
-        for j in range(k):
-            bounds.append((int(cuts[j]), int(cuts[j + 1]), join if j == 0 else "smooth"))
+    bounds = _region_pieces(regions, max_region_points)
     if line_cost is None:
         line_cost = g06_2_line_cost
     min_cost = line_cost(None)  # the cheapest curve the writer can write
@@ -440,6 +433,50 @@ def fit_chain(points, tol: float, *, method: str = "paper", quantizer: Quantizer
     if not allow_growth:
         pieces = _pay_for_runs(pieces, run_lines)
     return ChainFit(tuple(pieces))
+
+
+def _region_pieces(regions, max_region_points: int) -> list[tuple[int, int, str]]:
+    """``[(a, b, join)]``: the regions of :func:`~nurbspost.core.segment.split_regions` cut
+    into pieces of at most ``max_region_points`` points (joined "smooth")."""
+    bounds: list[tuple[int, int, str]] = []
+    for r, (a, b) in enumerate(np.asarray(regions.bounds)):
+        join = "start" if r == 0 else ("corner" if regions.kinds[r - 1] == "corner" else "smooth")
+        n = b - a + 1
+        k = max(1, int(np.ceil((n - 1) / (max_region_points - 1))))
+        cuts = np.round(np.linspace(a, b, k + 1)).astype(int)
+        for j in range(k):
+            bounds.append((int(cuts[j]), int(cuts[j + 1]), join if j == 0 else "smooth"))
+    return bounds
+
+
+def piece_bounds(points, tol: float, *, chord_tol: float, angle_threshold: float | None = None,
+                 ratio_threshold: float | None = None,
+                 max_region_points: int = 1500) -> list[tuple[int, int, str]]:
+    """``[(a, b, join)]``: the pieces :func:`fit_chain` fits ``points`` in (with the same
+    arguments), found without fitting: its regions (corners, length-ratio jumps) and their
+    cuts at ``max_region_points``, each ``(first point, last point, join with the piece
+    before)``; on a chain with repeated points, those of its distinct points mapped back to the
+    first occurrences (as :func:`fit_chain` maps its pieces). The streaming engine cuts a long
+    chain into windows at these joins before fitting them.
+
+    Examples
+    --------
+    >>> pts = np.array([[0, 0], [1, 0], [2, 0], [2, 1], [2, 2]], dtype=float)
+    >>> piece_bounds(pts, 0.005, chord_tol=0.0)
+    [(0, 2, 'start'), (2, 4, 'corner')]
+    """
+    from .segment import split_regions
+
+    pts = np.asarray(points, dtype=float)
+    moves = np.any(pts[1:] != pts[:-1], axis=1)
+    first = np.flatnonzero(np.r_[True, moves])
+    if len(first) < 2:
+        return [(0, len(pts) - 1, "start")]
+    regions = split_regions(pts[first], tol, angle_threshold=angle_threshold,
+                            ratio_threshold=ratio_threshold, chord_tol=chord_tol)
+    bounds = _region_pieces(regions, max_region_points)
+    return [(int(first[a]), int(first[b]) if i + 1 < len(bounds) else len(pts) - 1, j)
+            for i, (a, b, j) in enumerate(bounds)]
 
 
 def _fit_without_repeats(pts, moves, tol, on_piece, options) -> ChainFit:

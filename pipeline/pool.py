@@ -1,16 +1,16 @@
 """A process pool over chains for the streaming engine (:func:`nurbspost.pipeline.stream.fit_blocks`
 with ``jobs > 1``).
 
-A chain that ends within one window does not depend on anything before or after it (the seam
-rule only ties the windows of one long chain together), so it is fitted and self-checked in a
-worker exactly as :func:`~nurbspost.pipeline.stream._fit_window` would in this process. The
-engine hands over whole chains (their points, texts and line numbers: no Block objects are
-pickled) and keeps writing everything else; this module keeps the output and the figures in
-input order: pass-through lines that arrive while chains are being fitted wait in a queue
-behind them, and each chain's lines and report figures are applied when it is at the head of
-the queue. So the output and the report are the same bytes for any number of jobs. Windowed
-chains (longer than one window) are fitted here, in order, as in a one-process run. At most
-``4 * jobs`` chains are in flight (memory stays bounded by them).
+A chain that ends within one window does not depend on anything before or after it, nor does
+a window of a longer chain (the seam rule of :mod:`.stream` cuts windows before fitting them),
+so each is fitted and self-checked in a worker exactly as
+:func:`~nurbspost.pipeline.stream._fit_window` would in this process. The engine hands over
+whole chains and windows (their points, texts and line numbers: no Block objects are pickled)
+and keeps writing everything else; this module keeps the output and the figures in input
+order: pass-through lines that arrive while chains are being fitted wait in a queue behind
+them, and each chain's lines and report figures are applied when it is at the head of the
+queue. So the output and the report are the same bytes for any number of jobs. At most
+``4 * jobs`` chains or windows are in flight (memory stays bounded by them).
 
 Start-up: the first chain is fitted in this process, before any worker exists, so the workers
 (forked on the first submit) start with the compiled kernels already loaded (numba, ~0.4 s a
@@ -78,7 +78,7 @@ def _pack(chain):
     return chain, pos, texts, nos
 
 
-def _job(packed, options, nl, filename):
+def _job(packed, final, options, nl, filename):
     from .stream import StreamResult, _fit_window, _NoPhases
 
     chain, pos, texts, nos = packed
@@ -86,7 +86,8 @@ def _job(packed, options, nl, filename):
     chain.blocks = [_Lite(t, n, pos[i], pos[i + 1], st) for i, (t, n) in enumerate(zip(texts, nos))]
     part = StreamResult(filename)
     lines: list = []
-    _fit_window(chain, True, options, nl, lines.append, part, _NoPhases(), lambda n: None, False)
+    _fit_window(chain, final, options, nl, lines.append, part, _NoPhases(), lambda n: None,
+                False)
     return lines, part, len(texts)
 
 
@@ -125,9 +126,10 @@ class ChainPool:
         else:
             self.write(text)
 
-    def submit(self, chain, nl: str) -> None:
-        """A whole chain, fitted in a worker."""
-        self.queue.append(self.ex.submit(_job, _pack(chain), self.options, nl, self.filename))
+    def submit(self, chain, final: bool, nl: str) -> None:
+        """A whole chain or a window of a long one (``final``: its last), fitted in a worker."""
+        self.queue.append(self.ex.submit(_job, _pack(chain), final, self.options, nl,
+                                         self.filename))
         self.in_flight += 1
         self._drain(wait=self.in_flight > self.max_in_flight)
 

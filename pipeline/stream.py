@@ -10,14 +10,17 @@ streamed by segments (:mod:`nurbspost.pipeline.rotary_stream`), programs with or
 vectors fitted as a whole (:func:`nurbspost.pipeline.fit.fit_program_whole`).
 
 Seam rule (chains longer than one window)
-    A window of ``window`` blocks is fitted as a chain; the pieces after its last *corner* join
-    are dropped and fitted again at the start of the next window, together with the blocks
-    that follow (a corner join is position-continuous only, so the pieces on both sides do not
-    depend on each other). A window without a corner join is cut at its last "smooth" join (the
-    seam is then position-continuous, not tangent-continuous), a window without any join at its
-    end. The chord tolerance of the segmenter (``chord_tol="auto"``) is estimated once, on the
-    chain's first window, and used for all its windows. Chains that fit into one window are fitted
-    exactly as a whole: their output does not depend on the window.
+    A chain longer than ``window`` blocks is cut into windows *before* they are fitted: at the
+    last corner join among the pieces the fitter plans for the window's blocks
+    (:func:`~nurbspost.core.fit.piece_bounds`: its regions and their size cuts, found without
+    fitting), else at its last "smooth" join (the seam is then position-continuous, not
+    tangent-continuous), else at its end; the rest starts the next window. A corner join is
+    position-continuous only, so the pieces on both sides do not depend on each other: each
+    window is fitted on its own, as a chain whose first piece takes the seam's join, and no
+    window waits for another's fit (the pool fits them in parallel, :mod:`.pool`). The chord
+    tolerance of the segmenter (``chord_tol="auto"``) is estimated once, on the chain's first
+    window, and used for all its windows. Chains that fit into one window are fitted exactly as
+    a whole: their output does not depend on the window.
 
 Self-check
     Each window's output is read back and checked before it is written
@@ -27,12 +30,13 @@ Self-check
 
 from __future__ import annotations
 
+import copy
 from dataclasses import replace
 
 import numpy as np
 
 from ..core.dialect_fit import dialect_counts, plan_chain
-from ..core.fit import ChainFit, FitPiece, Quantizer, fit_chain
+from ..core.fit import ChainFit, FitPiece, Quantizer, fit_chain, piece_bounds
 from ..core.segment import estimate_chord_tolerance
 from ..gcode.chains import ChainRun, stream_items
 from ..gcode.dialects import line_count, quantizer_for, writer_for
@@ -273,21 +277,19 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
                 res.chains += 1
             else:
                 chain.blocks.extend(run.blocks)
-            if run.last and pool is not None and not chain.windowed and pool.warm:
+            if run.last or len(chain.blocks) >= window:
                 ph.enter("fit")
-                pool.submit(chain, nl or "\n")      # a whole chain: fitted in a worker
-                chain = None
-            elif pool is not None and (run.last or len(chain.blocks) >= window):
-                n_out += pool.inline(_fit_window, chain, run.last, nl or "\n", ph)
-                if run.last:
+                final = run.last
+                part = chain if final else _cut_window(chain, options)
+                if pool is not None and pool.warm:
+                    pool.submit(part, final, nl or "\n")   # fitted in a worker
+                elif pool is not None:
+                    n_out += pool.inline(_fit_window, part, final, nl or "\n", ph)
+                else:
+                    n_out += _fit_window(part, final, options, nl or "\n", emit, res, ph,
+                                         progress, keep_fits, dout)
+                if final:
                     chain = None
-            elif run.last:
-                n_out += _fit_window(chain, True, options, nl or "\n", emit, res, ph, progress,
-                                     keep_fits, dout)
-                chain = None
-            elif len(chain.blocks) >= window:
-                n_out += _fit_window(chain, False, options, nl or "\n", emit, res, ph,
-                                     progress, keep_fits, dout)
             ph.enter("read")
         if pool is not None:
             ph.enter("fit")
@@ -306,37 +308,44 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
     return res
 
 
+def _cut_window(chain: _Chain, options: FitOptions) -> _Chain:
+    """The first window of ``chain``'s pending blocks, cut off at its seam (see the module
+    text; found from the chain's planned pieces, :func:`~nurbspost.core.fit.piece_bounds`,
+    before any fit, so every window can be fitted on its own, in any process): a copy of
+    ``chain`` holding the window's blocks, while ``chain`` keeps the rest and the seam's join.
+    The chain's chord tolerance is estimated here, on its first window."""
+    blocks = chain.blocks
+    points = _points(blocks)
+    if chain.chord_tol is None:
+        chain.chord_tol = estimate_chord_tolerance(points) if len(points) >= 3 else 0.0
+    cut, seam = _seam(piece_bounds(points, options.work_tol, chord_tol=chain.chord_tol),
+                      len(blocks))
+    part = copy.copy(chain)
+    part.blocks = blocks[:cut]
+    chain.blocks = blocks[cut:]
+    chain.seam_join, chain.windowed = seam, True
+    return part
+
+
 def _fit_window(chain: _Chain, final: bool, options: FitOptions, nl: str, write, res, ph,
                 progress, keep_fits, dout=None) -> int:
-    """Fit the pending blocks of ``chain`` (all of them if ``final``, else up to the seam),
-    check and write the output (through ``dout``, a :class:`.dialect_output.DialectOutput`,
-    for other dialects than G06.2); returns the number of chain lines written."""
+    """Fit the blocks of ``chain`` (a whole chain, or a window cut by :func:`_cut_window`;
+    ``final``: the chain's last), check and write the output (through ``dout``, a
+    :class:`.dialect_output.DialectOutput`, for other dialects than G06.2); returns the number
+    of chain lines written."""
     ph.enter("fit")
     blocks = chain.blocks
     points = _points(blocks)
     whole = final and not chain.windowed
-    if whole:
-        chord_tol = "auto"
-    else:
-        if chain.chord_tol is None:
-            chain.chord_tol = estimate_chord_tolerance(points) if len(points) >= 3 else 0.0
-        chord_tol = chain.chord_tol
+    chord_tol = "auto" if whole else chain.chord_tol
     fit = fit_points(points, chain.state, chain.feed, chain.quantizer, options,
                      on_piece=progress if whole else None, chord_tol=chord_tol)
     pieces = list(fit.pieces)
     if chain.seam_join is not None and pieces:
         pieces[0] = replace(pieces[0], join=chain.seam_join)
-    if final:
-        cut = len(blocks)
-        chain.seam_join = None
-    else:
-        k, seam = _seam(pieces)
-        cut = pieces[k].start if k < len(pieces) else len(blocks)
-        pieces = pieces[:k]
-        chain.seam_join = seam
-        chain.windowed = True
-    out_blocks = blocks[:cut]
-    out_points = points[:cut + 1]
+    cut = len(blocks)
+    out_blocks = blocks
+    out_points = points
     fit = ChainFit(tuple(pieces))
     fit, lines, dev, path_dev = _checked_output(chain, out_blocks, out_points, fit, options, nl,
                                                 res.filename, ph)
@@ -350,7 +359,7 @@ def _fit_window(chain: _Chain, final: bool, options: FitOptions, nl: str, write,
         dout.chain(lines, any(p.curve is not None for p in fit.pieces), chain.state.units, nl,
                    not chain.all_points, final)
     # figures
-    res.points_in += cut + (1 if not chain.all_points else 0)
+    res.points_in += cut + (1 if not chain.windowed else 0)     # a chain's first point once
     res.max_deviation_mm = max(res.max_deviation_mm, dev)
     res.max_path_deviation_mm = max(res.max_path_deviation_mm, path_dev)
     for piece in fit.pieces:
@@ -365,7 +374,6 @@ def _fit_window(chain: _Chain, final: bool, options: FitOptions, nl: str, write,
     chain.all_points.append((out_points, fit) if keep_fits else True)
     if final and keep_fits:
         _keep_whole_chain(chain, res)
-    chain.blocks = blocks[cut:]
     return len(lines)
 
 
@@ -379,14 +387,16 @@ def _add_counts(total, counts):
                 fallback_g5=total["fallback_g5"] + counts["fallback_g5"])
 
 
-def _seam(pieces) -> tuple[int, str | None]:
-    """``(k, join)``: keep ``pieces[:k]``, refit from ``pieces[k]`` (whose join becomes
-    ``join`` in the next window); see the module text."""
+def _seam(bounds, n_blocks: int) -> tuple[int, str | None]:
+    """``(cut, join)``: a window of ``n_blocks`` blocks whose planned pieces are ``bounds``
+    (``(first point, last point, join)``) ends at block ``cut``, where the next window starts
+    with ``join``: the last corner join, else the last smooth one, else the window's end (see
+    the module text)."""
     for kind in ("corner", "smooth"):
-        for k in range(len(pieces) - 1, 0, -1):
-            if pieces[k].join == kind:
-                return k, kind
-    return len(pieces), None
+        for a, _, join in reversed(bounds[1:]):
+            if join == kind:
+                return a, kind
+    return n_blocks, None
 
 
 def _keep_whole_chain(chain: _Chain, res: StreamResult) -> None:

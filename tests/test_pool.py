@@ -38,17 +38,32 @@ def _run(prog, jobs, window):
     return "".join(out), res
 
 
-def test_two_jobs_give_the_same_bytes_and_report():
+def test_two_jobs_give_the_same_bytes_and_report(monkeypatch):
+    from nurbspost.pipeline import pool
+
+    submitted = []
+    real_submit = pool.ChainPool.submit
+
+    def submit(self, chain, final, nl):
+        submitted.append((chain.index, final))
+        real_submit(self, chain, final, nl)
+
+    monkeypatch.setattr(pool.ChainPool, "submit", submit)
     prog = read_program(_program(), "p.nc")
     one, r1 = _run(prog, 1, 100)
     two, r2 = _run(prog, 2, 100)
+    # the first window fitted here (warm start), every later window and chain in a worker,
+    # in input order, each chain ending with its final window
+    assert [i for i, _ in submitted] == sorted(i for i, _ in submitted)
+    assert [i for i, final in submitted if final] == [0, 1, 2, 3, 4, 5]
+    assert submitted.count((2, False)) >= 3     # the long pass: windows of 100 blocks
     assert r1.nurbs_curves >= 6 and r1.chains == 6
     assert two == one
     assert (_untimed(r2.regions), r2.points_in, r2.output_lines, r2.nurbs_blocks, r2.dialect) == \
         (_untimed(r1.regions), r1.points_in, r1.output_lines, r1.nurbs_blocks, r1.dialect)
     assert (r2.max_deviation_mm, r2.max_path_deviation_mm) == \
         (r1.max_deviation_mm, r1.max_path_deviation_mm)
-    # the long pass was cut into windows (fitted in this process, in order)
+    # the long pass was cut into windows
     assert any(r["join"] != "start" and r["chain"] == 2 for r in r1.regions)
 
 
@@ -98,9 +113,9 @@ def test_cli_default_jobs_uses_a_pool_and_gives_the_bytes_of_one_job(tmp_path, m
         made.append(jobs)
         real_init(self, jobs, *a)
 
-    def submit(self, chain, nl):
+    def submit(self, chain, final, nl):
         submitted.append(chain.index)
-        real_submit(self, chain, nl)
+        real_submit(self, chain, final, nl)
 
     monkeypatch.setattr(pool.ChainPool, "__init__", init)
     monkeypatch.setattr(pool.ChainPool, "submit", submit)
