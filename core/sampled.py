@@ -4,6 +4,7 @@ chord-error bound, owner element and parameters per chord."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -37,9 +38,10 @@ class SampledPath:
     def __len__(self):
         return len(self.verts)
 
-    @property
+    @cached_property
     def cum_length(self) -> np.ndarray:
-        """Arc length at every vertex (gaps counted as straight jumps)."""
+        """Arc length at every vertex (gaps counted as straight jumps; computed once, kept:
+        it goes with the path when a summary is handed between processes)."""
         seg = np.linalg.norm(np.diff(self.verts, axis=0), axis=1)
         return np.concatenate([[0.0], np.cumsum(seg)])
 
@@ -188,16 +190,36 @@ class PathBuilder:
             return
         els = [c["pending"][1] for c in pend]
         u, pts, sag, count, flag = _sk.sample_cubics([e._tck for e in els], self.sag_tol)
+        # the chunks of the whole batch at once (each curve's arrays are views of these):
+        # _element_chunk's join test, owners and element ends
+        n = len(pend)
+        prev = np.full((n, 3), np.nan)              # nan: no previous vertex, not joined
+        ks = np.empty(n, dtype=np.int64)
         for i, c in enumerate(pend):
-            k, el, prev = c.pop("pending")
+            k, _, p = c["pending"]
+            ks[i] = k
+            if p is not None:
+                prev[i] = p
+        first = np.minimum(count[:-1], max(len(pts) - 1, 0))
+        joined = (np.all(np.abs(pts[first] - prev) <= JOIN_MM, axis=1) if len(pts)
+                  else np.zeros(n, dtype=bool)).tolist()
+        owner = np.repeat(ks, np.diff(count))
+        node = np.zeros(len(pts), dtype=bool)
+        node[count[:-1][count[:-1] < count[1:]]] = True
+        node[count[1:][count[:-1] < count[1:]] - 1] = True
+        cl = count.tolist()
+        for i, c in enumerate(pend):
+            k, el, p = c.pop("pending")
             if flag[i]:             # numpy's special cases: the numpy code
                 uu, pp = el.sample_by_chord(self.sag_tol)
                 pp = np.asarray(pp, dtype=float)[:, :3]
                 uu = np.asarray(uu, dtype=float)
-                c.update(_element_chunk(k, uu, pp, _chord_sag(el, uu, pp), prev))
+                c.update(_element_chunk(k, uu, pp, _chord_sag(el, uu, pp), p))
                 continue
-            a, b = count[i], count[i + 1]
-            c.update(_element_chunk(k, u[a:b], pts[a:b], sag[a:b - 1], prev))
+            a, b = cl[i], cl[i + 1]
+            c.update(verts=pts[a:b], joined_first=p is not None and joined[i],
+                     sag=sag[a:b - 1], owner=owner[a:b - 1], u0=u[a:b - 1], u1=u[a + 1:b],
+                     node=node[a:b])
 
     def _last_xyz(self):
         if self._singles:

@@ -431,16 +431,31 @@ class SweepResult:
 
 
 def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
-                contour_tol: float) -> SweepResult:
+                contour_tol: float, beside=None) -> SweepResult:
     """(a) every element end of ``original`` (its cutting points) to ``fitted``, (b) every
-    point of ``fitted`` to ``original``'s polyline, by the sweep (see the module text)."""
+    point of ``fitted`` to ``original``'s polyline, by the sweep (see the module text).
+
+    (a) and (b) are independent (each reads only the paths and the anchors): ``beside``
+    (optional) is a function that starts a call elsewhere and returns a function waiting for
+    its result (:func:`nurbspost.pipeline.beside.beside`: another process); (b), from the
+    anchors on (they are found on both sides), then runs there while (a) runs here. The same
+    figures either way."""
+    if len(fitted) == 0:
+        n = int(np.count_nonzero(original.node))
+        return SweepResult(n, float("inf") if n else 0.0, 0.0, 0, 0, 0)
+
+    def part_b():
+        ia, ib = anchors(original, fitted)
+        return path_deviation(fitted, original, fitted.cum_length, original.cum_length, ib, ia,
+                              contour_tol)
+
+    wait_b = beside(part_b) if beside is not None else None    # (b) from the anchors on
     ia, ib = anchors(original, fitted)
     so, sf = original.cum_length, fitted.cum_length
     io = np.flatnonzero(original.node)
     pts = original.verts[io]
-    if len(fitted) == 0:
-        return SweepResult(len(pts), float("inf") if len(pts) else 0.0, 0.0, 0, 0, 0)
     d_a, n_glob = point_deviation(pts, so[io], fitted, so, sf, ia, ib, tol)
-    d_b, n_chords = path_deviation(fitted, original, sf, so, ib, ia, contour_tol)
+    d_b, n_chords = wait_b() if wait_b is not None else path_deviation(
+        fitted, original, sf, so, ib, ia, contour_tol)
     return SweepResult(len(pts), float(d_a.max(initial=0.0)), d_b, n_glob, n_chords,
                        max(0, len(ia) - 2))

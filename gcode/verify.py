@@ -11,6 +11,7 @@ for the tests and the benchmark. Programs that move rotary axes are measured by
 from __future__ import annotations
 
 import re
+from math import isfinite
 from dataclasses import dataclass, asdict, field
 
 import numpy as np
@@ -245,8 +246,7 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM) -> ProgramS
             element(b.curve)
             n_curves += 1
             if not rotary:              # as for the curve's last block (no = in a body)
-                d = np.asarray(b.end[3:]) - np.asarray(b.start[3:])
-                rotary = bool(np.any(np.abs(np.where(np.isfinite(d), d, 0.0)) > 0))
+                rotary = _turns(b.start, b.end)
             continue
         n += 1
         m = b.motion
@@ -270,9 +270,18 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM) -> ProgramS
                 rotary = True                       # the whole programs are needed
             elif ("A" in t or "B" in t or "C" in t or "a" in t or "b" in t or "c" in t
                     or m in curves):
-                d = np.asarray(b.end[3:]) - np.asarray(b.start[3:])
-                rotary = bool(np.any(np.abs(np.where(np.isfinite(d), d, 0.0)) > 0))
+                rotary = _turns(b.start, b.end)
     return ProgramSummary(pb.finish(), plain, texts, n_curves, rotary, n)
+
+
+def _turns(start, end) -> bool:
+    """Whether a move from ``start`` to ``end`` (6 values) turns a rotary axis: a finite,
+    nonzero difference in A, B or C (an unknown position, nan, does not count)."""
+    for x, y in zip(end[3:6], start[3:6]):
+        d = float(x) - float(y)
+        if d != 0.0 and isfinite(d):
+            return True
+    return False
 
 
 def _states_vector(text: str) -> bool:
@@ -329,17 +338,18 @@ def _missing(plain, items) -> list[int]:
 
 def verify_summaries(original: ProgramSummary, fitted: ProgramSummary, tol: float,
                      contour_tol: float | None = None,
-                     angle_tol: float = DEFAULT_ANGLE_TOL) -> Verification:
+                     angle_tol: float = DEFAULT_ANGLE_TOL, beside=None) -> Verification:
     """The checks of :func:`verify_programs` on two summaries (``fitted`` with its texts), by
-    the sweep (:func:`nurbspost.core.sweep.sweep_check`). Raises ValueError for an original
-    that moves rotary axes (those need the whole programs)."""
+    the sweep (:func:`nurbspost.core.sweep.sweep_check`; ``beside``: its second check run
+    elsewhere, the same figures). Raises ValueError for an original that moves rotary axes
+    (those need the whole programs)."""
     if original.rotary:
         raise ValueError("rotary programs need verify_programs")
     if contour_tol is None:
         contour_tol = default_contour_tol(tol)
     limit_a = float(tol) + RESOLUTION_MM
     limit_b = float(contour_tol) + RESOLUTION_MM
-    r = sweep_check(original.path, fitted.path, limit_a, limit_b)
+    r = sweep_check(original.path, fitted.path, limit_a, limit_b, beside)
     return Verification(
         tol_mm=float(tol), points_checked=r.points_checked,
         max_point_deviation_mm=r.max_point_deviation_mm,

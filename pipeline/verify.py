@@ -6,47 +6,92 @@ summaries (:func:`~nurbspost.gcode.verify.summarize`: the sampled feed path and 
 ``missing_lines`` needs; no block is kept) and swept in order
 (:func:`~nurbspost.gcode.verify.verify_summaries`). An original that moves rotary axes is read
 again as a whole program for :func:`~nurbspost.gcode.rotary.tool_path_check`.
+
+Two cores (``jobs`` >= 2; by default from :data:`~nurbspost.pipeline.pool.POOL_MIN_BYTES` of
+original on, where the machine has them: :func:`~nurbspost.pipeline.pool.default_jobs`): the
+original is read in a forked process (:mod:`.beside`) while this one reads the fitted program,
+and the sweep's two checks run one in each (:func:`~nurbspost.core.sweep.sweep_check`'s
+``beside``). Each part is the same computation as in one process, so the figures, the
+verdict and the errors are the same for any ``jobs``: an error of the original is raised
+before one of the fitted program, as when they are read one after the other.
 """
 
 from __future__ import annotations
 
+import os
+
 from ..gcode.reader import file_chunks, read_items, read_program
 from ..gcode.verify import Verification, summarize, verify_programs, verify_summaries
+from .beside import beside, can_fork
 from .io import read_text
+from .pool import default_jobs
+
+
+def _original_summary(lines, name):
+    so = summarize(read_items(lines, name, curves=True))
+    so.path.cum_length          # computed where it is cheap: beside the fitted program's read
+    return so
 
 
 def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contour_tol,
-                  angle_tol, whole):
-    so = summarize(read_items(orig_lines, original_name, curves=True))
+                  angle_tol, whole, jobs=1):
+    two = jobs >= 2 and can_fork()
+    if not two:
+        so = summarize(read_items(orig_lines, original_name, curves=True))
+        sf = None
+    else:
+        wait_o = beside(lambda: _original_summary(orig_lines, original_name))
+        try:
+            sf, error = summarize(read_items(fit_lines, fitted_name, curves=True),
+                                  keep_texts=True), None
+        except Exception as exc:      # raised after the original's errors, if any
+            sf, error = None, exc
+        so = wait_o()
     if so.rotary:
         o_text, f_text = whole()
         return verify_programs(read_program(o_text, original_name),
                                read_program(f_text, fitted_name), tol, contour_tol,
                                angle_tol=angle_tol)
-    sf = summarize(read_items(fit_lines, fitted_name, curves=True), keep_texts=True)
-    return verify_summaries(so, sf, tol, contour_tol, angle_tol=angle_tol)
+    if not two:
+        sf = summarize(read_items(fit_lines, fitted_name, curves=True), keep_texts=True)
+    elif error is not None:
+        raise error
+    return verify_summaries(so, sf, tol, contour_tol, angle_tol=angle_tol,
+                            beside=beside if two else None)
 
 
 def verify_texts(original: str, fitted: str, tol: float, original_name: str = "<original>",
                  fitted_name: str = "<fitted>", contour_tol: float | None = None,
-                 angle_tol: float = 0.01) -> Verification:
-    """:func:`~nurbspost.gcode.verify.verify_programs` of two programs given as text."""
+                 angle_tol: float = 0.01, jobs: int | None = None) -> Verification:
+    """:func:`~nurbspost.gcode.verify.verify_programs` of two programs given as text
+    (``jobs``: processes, see the module text; None: by the original's size)."""
+    if jobs is None:
+        jobs = default_jobs(len(original))
     return _verify_lines([original], [fitted], tol, original_name,
-                         fitted_name, contour_tol, angle_tol, lambda: (original, fitted))
+                         fitted_name, contour_tol, angle_tol, lambda: (original, fitted), jobs)
 
 
 def verify_files(original: str, fitted: str, tol: float,
-                 contour_tol: float | None = None, angle_tol: float = 0.01) -> Verification:
+                 contour_tol: float | None = None, angle_tol: float = 0.01,
+                 jobs: int | None = None) -> Verification:
     """Check ``fitted`` against ``original`` (paths, ``-`` = stdin for one of them): every
     cutting point within ``tol`` of the fitted path, every point of the fitted path within
     ``contour_tol`` (default ``tol + 0.010``) of the original polyline, every rotary axis
     within ``angle_tol`` degrees at the matched points, every non-motion line kept in order.
-    Files are read as streams (memory: the sampled paths, not the programs)."""
+    Files are read as streams (memory: the sampled paths, not the programs). ``jobs``:
+    processes (1 or 2 are used; None: by the original's size, see the module text); the
+    same result for any."""
     if original == "-" or fitted == "-":
         return verify_texts(read_text(original), read_text(fitted), tol, original, fitted,
-                            contour_tol, angle_tol)
+                            contour_tol, angle_tol, jobs)
+    if jobs is None:
+        try:
+            jobs = default_jobs(os.path.getsize(original))
+        except OSError:
+            jobs = 1                  # the read raises the error, in one process
     return _verify_lines(file_chunks(original), file_chunks(fitted), tol, original, fitted,
-                         contour_tol, angle_tol, lambda: (read_text(original), read_text(fitted)))
+                         contour_tol, angle_tol, lambda: (read_text(original), read_text(fitted)),
+                         jobs)
 
 
 def failure_message(v: Verification, original: str, fitted: str) -> str:
