@@ -21,6 +21,30 @@ ENABLED = (os.environ.get("NURBSPOST_JIT", "1") != "0"
 """Whether numba is installed and not switched off (the callers read
 :data:`nurbspost.core.kernels.ENABLED`, which starts as this)."""
 
+AVAILABLE = ENABLED
+"""Whether the kernels can be used at all (numba installed, ``NURBSPOST_JIT`` not 0)."""
+
+_FLAGGED = ("nurbspost.core.kernels", "nurbspost.core.sweep_kernels",
+            "nurbspost.core.sample_kernels")
+"""The modules whose ``ENABLED`` the callers read."""
+
+
+def set_enabled(on: bool) -> bool:
+    """Use the compiled kernels (``on``, only where :data:`AVAILABLE`) or the numpy code for
+    the calls that follow; returns whether they were in use. Both give the same floats, so
+    this is a choice of speed only: loading the compiled kernels costs ~0.3 s of CPU per
+    process (the first run after an install compiles them: ~15 s), more than the numpy code
+    spends on a small program (:func:`nurbspost.pipeline.pool.kernels_for`)."""
+    global ENABLED
+    import importlib
+
+    was = ENABLED
+    ENABLED = bool(on) and AVAILABLE
+    for name in _FLAGGED:
+        (sys.modules.get(name) or importlib.import_module(name)).ENABLED = ENABLED
+    return was
+
+
 _INLINE = set()
 _MODULES = []   # names of the modules whose globals hold kernels (placeholders until built)
 _BUILT = False

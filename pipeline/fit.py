@@ -173,24 +173,22 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
     move with rotary words (a tool chain) is read again as a whole and fitted by
     :func:`fit_program_whole`. ``jobs`` processes fit the chains (:mod:`.pool`; the same
     bytes for any number); None: :func:`~nurbspost.pipeline.pool.default_jobs` of the input's
-    size (the usable cores for a large input, else 1). Standard input is first copied to a temporary file (deleted after),
-    so it streams too.
+    size (the usable cores for a large input, else 1). Standard input is first copied to a
+    temporary file (deleted after), so it streams too. The compiled kernels are used for an
+    input of at least :data:`~nurbspost.pipeline.pool.KERNEL_MIN_BYTES` (the same bytes).
     """
+    from .pool import default_jobs, input_size, kernels_for
+
     t0 = time.perf_counter()
     spool = _spool_stdin() if input == "-" else None    # stdin may have to be read twice
     src = spool or input
+    size = input_size(src)
     if jobs is None:
-        import os
-
-        from .pool import default_jobs
-
-        try:
-            jobs = default_jobs(os.path.getsize(src))
-        except OSError:         # unreadable: the reader reports it
-            jobs = 1
+        jobs = 1 if size is None else default_jobs(size)    # unreadable: the reader says so
     try:
-        return _fit_path(src, input, output, options, report, on_progress, phases, window,
-                         jobs, t0)
+        with kernels_for(size):
+            return _fit_path(src, input, output, options, report, on_progress, phases,
+                             window, jobs, t0)
     finally:
         if spool:
             import os

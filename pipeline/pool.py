@@ -22,6 +22,7 @@ Default number of processes (:func:`default_jobs`): the cores this process may r
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 from collections import deque
@@ -34,6 +35,38 @@ POOL_MIN_BYTES = 256 * 1024
 """Smallest input (bytes) fitted by a pool by default: ~1.7x10^4 lines of a finishing raster,
 8 or more chains. Below, a pool's own cost (pickling, the workers' first loads: ~0.1-0.2 s
 CPU measured) is not paid back by the chains fitted beside the first (bench/bench_fit.py)."""
+
+
+KERNEL_MIN_BYTES = 128 * 1024
+"""Smallest input (bytes) fitted or verified with the compiled kernels (:mod:`nurbspost.core.jit`,
+the same floats as the numpy code): loading them costs ~0.3 s of CPU per process, and the
+first run after an install compiles them (~15 s, cached); the numpy code fits ~5x10^3 lines of
+a finishing raster in less time than the loading (10^5-line raster: 5.8 s CPU with the
+kernels, ~2.5x that without)."""
+
+
+@contextlib.contextmanager
+def kernels_for(input_bytes: int | None):
+    """The compiled kernels on for an input of ``input_bytes`` of at least
+    :data:`KERNEL_MIN_BYTES` (None: unknown size, on), off below, for the calls inside; the
+    state before is restored after. The output is the same bytes either way."""
+    from ..core import jit
+
+    was = jit.set_enabled(input_bytes is None or input_bytes >= KERNEL_MIN_BYTES)
+    try:
+        yield
+    finally:
+        jit.set_enabled(was)
+
+
+def input_size(path: str) -> int | None:
+    """The size of the file ``path`` in bytes; None for ``-`` or an unreadable path."""
+    if path == "-":
+        return None
+    try:
+        return os.path.getsize(path)
+    except OSError:
+        return None
 
 
 def usable_cores() -> int:

@@ -18,8 +18,6 @@ before one of the fitted program, as when they are read one after the other.
 
 from __future__ import annotations
 
-import os
-
 from ..gcode.reader import file_chunks, read_items, read_program
 from ..gcode.verify import Verification, summarize, verify_programs, verify_summaries
 from .beside import beside, can_fork
@@ -80,18 +78,20 @@ def verify_files(original: str, fitted: str, tol: float,
     within ``angle_tol`` degrees at the matched points, every non-motion line kept in order.
     Files are read as streams (memory: the sampled paths, not the programs). ``jobs``:
     processes (1 or 2 are used; None: by the original's size, see the module text); the
-    same result for any."""
-    if original == "-" or fitted == "-":
-        return verify_texts(read_text(original), read_text(fitted), tol, original, fitted,
-                            contour_tol, angle_tol, jobs)
-    if jobs is None:
-        try:
-            jobs = default_jobs(os.path.getsize(original))
-        except OSError:
-            jobs = 1                  # the read raises the error, in one process
-    return _verify_lines(file_chunks(original), file_chunks(fitted), tol, original, fitted,
-                         contour_tol, angle_tol, lambda: (read_text(original), read_text(fitted)),
-                         jobs)
+    same result for any. The compiled kernels are used for an original of at least
+    :data:`~nurbspost.pipeline.pool.KERNEL_MIN_BYTES` (the same figures)."""
+    from .pool import input_size, kernels_for
+
+    size = input_size(original)
+    with kernels_for(size):
+        if original == "-" or fitted == "-":
+            return verify_texts(read_text(original), read_text(fitted), tol, original, fitted,
+                                contour_tol, angle_tol, jobs)
+        if jobs is None:
+            jobs = 1 if size is None else default_jobs(size)  # unreadable: the read says so
+        return _verify_lines(file_chunks(original), file_chunks(fitted), tol, original,
+                             fitted, contour_tol, angle_tol,
+                             lambda: (read_text(original), read_text(fitted)), jobs)
 
 
 def failure_message(v: Verification, original: str, fitted: str) -> str:

@@ -129,3 +129,33 @@ def test_cli_default_jobs_uses_a_pool_and_gives_the_bytes_of_one_job(tmp_path, m
     assert submitted == [1, 2, 3]           # chain 0 fitted here (warm start), 1-3 in workers
     assert outs["default"] == outs["one"]
     assert outs["one"].count(b"G06.2") >= 4
+
+
+def test_kernels_only_for_large_inputs(tmp_path, monkeypatch):
+    from nurbspost.core import jit, kernels
+    from nurbspost.pipeline import pool
+    from nurbspost.pipeline.verify import verify_files
+
+    src = tmp_path / "p.nc"
+    src.write_text(_program(n_pass=2, long_n=150))
+    asked = []
+    real = jit.set_enabled
+
+    def record(on):
+        asked.append(bool(on))
+        return real(on)
+
+    monkeypatch.setattr(jit, "set_enabled", record)
+    before = kernels.ENABLED
+    outs = []
+    for limit in (src.stat().st_size + 1, src.stat().st_size):   # just above, at the size
+        monkeypatch.setattr(pool, "KERNEL_MIN_BYTES", limit)
+        out = tmp_path / f"out{limit}.nc"
+        fit_path(str(src), str(out), FitOptions(tol=0.005), jobs=1)
+        assert verify_files(str(src), str(out), 0.005).ok
+        outs.append(out.read_bytes())
+    # fit and verify each switch them (off below the limit, on from it) and restore them
+    assert asked[0::2] == [False, False, True, True]
+    assert asked[1::2] == [before] * 4
+    assert kernels.ENABLED == before
+    assert outs[0] == outs[1]       # the same bytes either way
