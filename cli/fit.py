@@ -11,8 +11,9 @@ from ..pipeline.fit import dxf_program, fit_path, fit_program, fitted_dxf
 from ..pipeline.hooks import copy_on_failure, failure_message
 from ..pipeline.options import FitOptions, program_format
 from ..pipeline.report import copied_report
-from .options import (contour_tol_option, fit_options, five_axis_options, output_option, progress, quiet_option,
-                      read_input_text, tol_option, wired, write_output)
+from .options import (contour_tol_option, fit_options, five_axis_options, jobs_option,
+                      output_option, progress, quiet_option, read_input_text, tol_option, wired,
+                      write_output)
 
 
 @click.command("fit")
@@ -35,10 +36,7 @@ from .options import (contour_tol_option, fit_options, five_axis_options, output
               help="If the fit fails (not for usage errors), write the input unchanged, say so "
               "on stderr and in the report (status 'copied') and exit 0, so a post never loses "
               "its output.")
-@click.option("--jobs", type=click.IntRange(min=1), default=None,
-              help="Processes fitting the chains of a streamed G06.2 fit (the output is the "
-              "same bytes for any number). Default: the cores this process may run on for "
-              "an input of 256 KiB or more, else 1.")
+@jobs_option
 @quiet_option
 @wired
 def fit_command(input, output, tol, contour_tol, fmt, feed, method, parameters, min_radius,

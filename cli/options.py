@@ -24,6 +24,10 @@ contour_tol_option = click.option(
     help="Contour band in mm: every point of the output path lies within it of the input "
          "polyline. Default --tol + 0.010 (the allowance for the CAM system's own chord error).")
 quiet_option = click.option("-q", "--quiet", is_flag=True, help="No progress bar or messages.")
+jobs_option = click.option(
+    "--jobs", type=click.IntRange(min=1), default=None,
+    help="Processes used (the result is the same for any number). Default: the cores this "
+    "process may run on for an input of 256 KiB or more, else 1.")
 output_option = click.option(
     "-o", "--output", type=click.Path(dir_okay=False, allow_dash=True), default="-",
     show_default=True, help="Output file ('-' for stdout).")

@@ -8,7 +8,7 @@ import json
 import click
 
 from ..pipeline.verify import failure_message, verify_files
-from .options import angle_tol_option, contour_tol_option, tol_option, wired
+from .options import angle_tol_option, contour_tol_option, jobs_option, tol_option, wired
 
 
 def print_verification(v, as_json: bool) -> None:
@@ -35,13 +35,14 @@ def print_verification(v, as_json: bool) -> None:
 @contour_tol_option
 @angle_tol_option
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
+@jobs_option
 @wired
-def verify_command(original, fitted, tol, contour_tol, angle_tol, as_json):
+def verify_command(original, fitted, tol, contour_tol, angle_tol, as_json, jobs):
     """Check FITTED against ORIGINAL: every cutting point within --tol of the fitted path,
     every point of the fitted path within --contour-tol of the original polyline (default
     --tol + 0.010), every rotary axis within --angle-tol degrees at the matched points, every non-motion line
     kept in order. Exit 1 when not."""
-    v = verify_files(original, fitted, tol, contour_tol, angle_tol=angle_tol)
+    v = verify_files(original, fitted, tol, contour_tol, angle_tol=angle_tol, jobs=jobs)
     print_verification(v, as_json)
     if not v.ok:
         raise click.ClickException(failure_message(v, original, fitted))

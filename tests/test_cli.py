@@ -36,6 +36,8 @@ def test_fit_writes_nurbs_that_verify_independently(tmp_path, helix_program):
     assert v.ok and v.max_point_deviation_mm <= 0.005
     r = run(["verify", str(src), str(out), "--json"])
     assert r.exit_code == 0 and json.loads(r.output)["ok"] is True
+    r2 = run(["verify", str(src), str(out), "--json", "--jobs", "2"])
+    assert r2.exit_code == 0 and r2.output == r.output      # the same figures on two cores
 
 
 def test_pass_through_is_byte_exact(tmp_path, helix_program):
