@@ -18,6 +18,8 @@ and ``block`` as :class:`G062Curve` has, registered with :func:`register_curve_r
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from ..core.curve import NurbsCurve
@@ -25,6 +27,13 @@ from ..core.rotary import ToolPathCurve
 from .model import Block, _frozen6
 from .modal import _GROUP
 from .tokens import _canon, _lazy_findall, _words_of
+
+
+_PLAIN_OPENING = re.compile(r"[ \t]*(?:[Nn][ \t]*[0-9]+[ \t]*)?[Gg][ \t]*0*6\.2[ \t]*"
+                            r"(?:[PpKkXxYyZzRrFf][ \t]*[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[ \t]*)*"
+                            r"\r?\n?")
+"""An opening block whose words are all of the letters G N P K X Y Z R F (a fitted program's
+``G06.2 P4 K0. X1.5 Z.2 F1500.``): its Words need not be built to check them."""
 
 
 class G062Curve:
@@ -59,9 +68,12 @@ class G062Curve:
         axes = tk.axes or {}
         if ns.distance == "G91":
             raise err(line_no, "G06.2 under G91 (incremental) is not supported")
-        if words is None:
-            words = _words_of(_lazy_findall(text_i))
-        bad = [w.letter for w in words if w.letter not in "GNPKXYZABCRF"]
+        if words is None and _PLAIN_OPENING.fullmatch(text_i):
+            bad = []                  # every word's letter is one of G N P K X Y Z R F
+        else:                         # (its words are built when the block is asked)
+            if words is None:
+                words = _words_of(_lazy_findall(text_i))
+            bad = [w.letter for w in words if w.letter not in "GNPKXYZABCRF"]
         if bad or any(g != "G6.2" and _GROUP.get(g) not in ("units", "feed_mode", "plane")
                       for g in (tk.gcodes or ())):
             raise err(line_no, "unexpected word in G06.2 block: "

@@ -7,6 +7,7 @@ import random
 import re
 
 import numpy as np
+import pytest
 
 from nurbspost.core.errors import InputError
 from nurbspost.gcode import curve_runs
@@ -266,3 +267,28 @@ def test_missing_lines_through_runs_are_the_programs():
     sf = summarize(read_items([fitted], "f.nc", curves=True), keep_texts=True)
     ref = missing_lines(read_program(original, "o.nc"), read_program(fitted, "f.nc"))
     assert ref == [5] and _missing(so.plain, sf.text_items) == ref
+
+
+def test_opening_blocks_checked_without_their_words():
+    """G06.2 opening blocks of only G N P K X Y Z R F words skip building their Words for the
+    letter check (nurbs_read._PLAIN_OPENING): the blocks' words are still the line's, and an
+    opening with any other word is still refused with the first such letter."""
+    from nurbspost.gcode import nurbs_read
+    from nurbspost.gcode.tokens import _lazy_findall, _words_of
+
+    body = "K0 X1 Z1\nK0 X2 Z0\nK0 X3 Z1\nK1\nK1\nK1\n"
+    for head in ("G06.2 P3 K0 X0 Z0 F1200\n", "n10 g6.2 p3 k0. x0 z0. f1200.\n",
+                 "G006.2P3K0X0Z0\r\n", "\tG 06.2 P3 K0 X0 Y0 Z0 R1\n"):
+        assert nurbs_read._PLAIN_OPENING.fullmatch(head)
+        text = "G21 G90 G94\nG01 X0 Y0 Z0 F500\n" + head + body + "M30\n"
+        blocks = list(read_blocks(split_lines(text), "c.nc"))
+        opening = blocks[2]
+        assert opening.motion == "G6.2"
+        assert opening.words == _words_of(_lazy_findall(head))
+        assert blocks[-2].element is not None
+    for head, letter in (("G06.2 P3 K0 X0 Z0 S1000\n", "S"), ("G06.2 P3 K0 X0 Z0 (c) D1\n", "D"),
+                         ("G06.2 P3 K0 I1 X0 Z0\n", "I"), ("G06.2 P3 K0 X0 Z0 E5\n", "E")):
+        assert not nurbs_read._PLAIN_OPENING.fullmatch(head)
+        text = "G21 G90 G94\nG01 X0 Y0 Z0 F500\n" + head + body
+        with pytest.raises(InputError, match=f"^c.nc:3: unexpected word in G06.2 block: {letter}$"):
+            list(read_blocks(split_lines(text), "c.nc"))
