@@ -190,22 +190,54 @@ def interpret_items(it, chunks, curves: bool = False):
             first = False
             continue
         first = False
-        if not _worth_runs(chunk):           # few plain lines (a printer file): lines only
+        data = chunk.encode("utf-8", "surrogateescape")
+        if not _worth_runs(data):            # few plain lines (a printer file): lines only
             idx = yield from curve_lines(it, chunk, idx)
             continue
         at = 0
-        count = chunk.count
-        for m in finditer(chunk):
-            a, b = m.span()
-            if count("\n", a, b) < MIN_RUN:
-                continue                 # a short candidate: read with the lines around it
+        for a, b, parsed in _candidates(chunk, data, finditer):
             if a > at:
                 idx = yield from curve_lines(it, chunk[at:a], idx)
             at = b
-            idx = yield from _run(it, m.group(), idx)
+            idx = yield from _run(it, chunk[a:b], idx, parsed)
         if at < len(chunk):
             idx = yield from curve_lines(it, chunk[at:], idx)
     it.finish()
+
+
+def _candidates(chunk: str, data: bytes, finditer):
+    """``(a, b, parsed)``: the maximal runs ``chunk[a:b]`` of plain lines with at least
+    :data:`MIN_RUN` line ends, in order (shorter ones are read with the lines around them).
+    ``parsed``: the run's lines and words already read (:func:`_parsed`), or None (then
+    :func:`_run` reads them): from the compiled scan (:mod:`.run_scan`) where it is used,
+    else from :data:`PLAIN_RUN`'s matches."""
+    from . import run_scan
+
+    got = None
+    if len(data) == len(chunk) and run_scan.usable(len(data)):
+        got = run_scan.scan(data)        # character offsets = byte offsets (checked)
+    if got is None:
+        count = chunk.count
+        for m in finditer(chunk):
+            a, b = m.span()
+            if count("\n", a, b) >= MIN_RUN:
+                yield a, b, None
+        return
+    ls, plain, ws, code, value = got
+    L = len(plain)
+    if not L:
+        return
+    edge = np.flatnonzero(np.diff(plain.view(np.int8), prepend=0, append=0))
+    unterminated = not chunk.endswith("\n")
+    for l0, l1 in zip(edge[0::2].tolist(), edge[1::2].tolist()):   # plain lines [l0, l1)
+        if l1 - l0 - (1 if l1 == L and unterminated else 0) < MIN_RUN:
+            continue
+        a, b = int(ls[l0]), int(ls[l1])
+        w0, w1 = int(ws[l0]), int(ws[l1])
+        starts = ls[l0:l1] - a
+        ends = ls[l0 + 1:l1 + 1] - (a + 1)      # each line's last character (its \n)
+        line = np.repeat(np.arange(l1 - l0), np.diff(ws[l0:l1 + 1]))
+        yield a, b, (ends, starts, line, code[w0:w1], value[w0:w1])
 
 
 _PLAIN_BYTES = np.zeros(256, dtype=bool)
@@ -216,8 +248,8 @@ RUN_SHARE = 0.2
 plain lines (else the search costs more than the runs save)."""
 
 
-def _worth_runs(chunk: str) -> bool:
-    b = np.frombuffer(chunk.encode("utf-8", "surrogateescape"), dtype=np.uint8)
+def _worth_runs(data: bytes) -> bool:
+    b = np.frombuffer(data, dtype=np.uint8)
     nl = np.flatnonzero(b == 10)
     n = len(nl) + 1                      # lines (the last may be empty)
     starts = np.concatenate([[0], nl + 1])
@@ -244,14 +276,10 @@ def _spline_open(it) -> bool:
     return d is not None and d.bspline is not None
 
 
-def _run(it, text: str, idx: int):
-    """Read the candidate run ``text`` (lines from index ``idx``); returns the next index."""
-    lines = None
-    m_all = text.count("\n") + (0 if text.endswith("\n") else 1)
-    if m_all < MIN_RUN or it.ended or it.curve is not None or it.transform or _spline_open(it):
-        lines = _split(text)
-        yield from it.lines(lines, idx)
-        return idx + len(lines)
+def _parsed(text: str, m_all: int):
+    """``(ends_at, starts_at, line, code, vals)`` of the run ``text`` of ``m_all`` lines: per
+    line the offsets of its last and first character, per word its line, letter code and
+    number; None if the numbers do not parse one per letter (never: the grammar)."""
     data = text.encode("ascii")
     b = np.frombuffer(data, dtype=np.uint8)
     ends_at = np.flatnonzero(b == 10)
@@ -265,10 +293,27 @@ def _run(it, text: str, idx: int):
     code = codes[at]
     line = np.searchsorted(ends_at, at)
     vals = np.fromstring(data.translate(_BLANK), sep=" ")
-    if len(vals) != len(at):                     # never (the grammar has a number per letter)
+    if len(vals) != len(at):
+        return None
+    return ends_at, starts_at, line, code, vals
+
+
+def _run(it, text: str, idx: int, parsed=None):
+    """Read the candidate run ``text`` (lines from index ``idx``; ``parsed``: its
+    :func:`_parsed` arrays if already read); returns the next index."""
+    lines = None
+    m_all = text.count("\n") + (0 if text.endswith("\n") else 1)
+    if m_all < MIN_RUN or it.ended or it.curve is not None or it.transform or _spline_open(it):
         lines = _split(text)
         yield from it.lines(lines, idx)
         return idx + len(lines)
+    if parsed is None:
+        parsed = _parsed(text, m_all)
+    if parsed is None:                           # never (the grammar has a number per letter)
+        lines = _split(text)
+        yield from it.lines(lines, idx)
+        return idx + len(lines)
+    ends_at, starts_at, line, code, vals = parsed
     # lines the run cannot take (the line path reads them): a repeated letter, no axis word,
     # a number out of range, a negative feed
     count = np.bincount(line * 6 + code, minlength=6 * m_all).reshape(m_all, 6)
