@@ -223,6 +223,12 @@ class _Bodies:
         self.H = H
         self.ends_at = ends_at
         self.s0 = s0
+        # per body and per line as Python numbers: take() reads a few of each per curve
+        self.m, self.f, self.closing_run = m.tolist(), self.f.tolist(), self.closing_run.tolist()
+        self.first_bad, self.first_dec = self.first_bad.tolist(), self.first_dec.tolist()
+        self.first_r, self.row0, self.s0l = self.first_r.tolist(), row0.tolist(), s0.tolist()
+        self.Kl = self.K.tolist()
+        self.ends_l = ends_at.tolist()
 
     def take(self, it, k, idx):
         """``(CurveRun, characters used)`` of body ``k`` for the interpreter ``it`` now (its
@@ -233,16 +239,18 @@ class _Bodies:
                 or len(c.knots) != 1 or _spline_open(it)):
             return None
         order = c.order
-        f = int(self.f[k])
+        f = self.f[k]
         end = f + order
         if (end > self.m[k] or self.closing_run[k] < order or self.first_bad[k] < end
                 or self.first_dec[k] < end or f + 1 < order):
             return None
-        r = int(self.row0[k])
-        kn = self.K[r:r + end + 1]
-        kn[0] = c.knots[0]
-        if kn[1] < kn[0] or not kn[order - 1] < kn[f + 1]:
+        r = self.row0[k]
+        Kl = self.Kl
+        k0 = c.knots[0]
+        if Kl[r + 1] < k0 or not Kl[r + order - 1] < Kl[r + f + 1]:   # (order >= 2)
             return None
+        kn = self.K[r:r + end + 1]
+        kn[0] = k0
         base = c.points[0]
         st = it.state
         P = self.P[r:r + f + 1]
@@ -269,9 +277,10 @@ class _Bodies:
         last = st.copy()
         last.position = end_pos
         a = self.spans[k][0]
-        lo = int(self.s0[k])
-        start_char = 0 if lo == 0 else int(self.ends_at[lo - 1]) + 1
-        used = int(self.ends_at[lo + end - 1]) + 1 - start_char
+        lo = self.s0l[k]
+        ends = self.ends_l
+        start_char = 0 if lo == 0 else ends[lo - 1] + 1
+        used = ends[lo + end - 1] + 1 - start_char
         used = min(used, self.spans[k][1] - a)
         run = CurveRun(idx, idx + 1, self.text[a:a + used], st, end_pos, curve, end, last,
                        None)
