@@ -277,7 +277,11 @@ def fit_blocks(blocks, filename: str, options: FitOptions, write, *, on_progress
                 res.chains += 1
             else:
                 chain.blocks.extend(run.blocks)
-            if run.last or len(chain.blocks) >= window:
+            if run.last and not len(chain.blocks):   # a window ended the chain exactly
+                if keep_fits:
+                    _keep_whole_chain(chain, res)
+                chain = None
+            elif run.last or len(chain.blocks) >= window:
                 ph.enter("fit")
                 final = run.last
                 part = chain if final else _cut_window(chain, options)

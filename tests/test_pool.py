@@ -159,3 +159,29 @@ def test_kernels_only_for_large_inputs(tmp_path, monkeypatch):
     assert asked[1::2] == [before] * 4
     assert kernels.ENABLED == before
     assert outs[0] == outs[1]       # the same bytes either way
+
+
+def test_windows_of_a_chain_without_corners(tmp_path):
+    """A spiral of 1200 blocks (one chain, no join inside a window of 300): its windows are cut
+    at their ends (the last one leaves an empty final run), fitted in the workers, the same
+    bytes as in one process, and the output keeps both promises."""
+    from nurbspost.pipeline.verify import verify_files
+
+    lines = ["%", "G21 G90 G17 G94", "G0 X5 Y0 Z0"]
+    for i in range(1, 1201):
+        t = 0.01 * i
+        r = 5 + 0.3 * t
+        lines.append(f"G1 X{r * math.cos(t):.3f} Y{r * math.sin(t):.3f} F1200")
+    src = tmp_path / "spiral.nc"
+    src.write_text("\n".join(lines + ["M30", "%"]) + "\n")
+    outs = []
+    for jobs in (1, 2):
+        out = tmp_path / f"j{jobs}.nc"
+        rep = fit_path(str(src), str(out), FitOptions(tol=0.005), window=300, jobs=jobs)
+        v = verify_files(str(src), str(out), 0.005)
+        assert v.ok and v.max_point_deviation_mm <= 0.005, v
+        outs.append(out.read_bytes())
+    joins = [r["join"] for r in rep["regions"]]
+    assert rep["chains"] == 1 and rep["points_in"] == 1201
+    assert "corner" not in joins and rep["nurbs_curves"] >= 4      # a curve per window
+    assert outs[0] == outs[1]
