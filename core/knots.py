@@ -10,12 +10,59 @@ import numpy as np
 
 from . import kernels
 from .curve import NurbsCurve
+from .smoothing import three_point_radius
 from .lsq import SchoenbergWhitneyError, interpolating_spline
 from .fit_problem import (BETWEEN_KEEP, DEGREE, PRUNE_KEEP, SPLIT_MIN, _RegionProblem,
                           _fit_with_knots)
 
 
-def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40):
+CREASE_CURVATURE = 10.0
+"""A cutter point is a crease (:func:`crease_points`) when its three-point curvature exceeds
+this many times the region's median ..."""
+CREASE_CONTRAST = 5.0
+"""... and this many times the larger of the three-point curvatures three points before and
+after it: a kink one or two points wide, not a fillet (whose neighbours are as curved)."""
+SPILL_RATIO = 2.0
+"""A violating interval next to a violating crease interval whose excess is more than this many
+times its own is not split in that round (:func:`refine_by_median`)."""
+
+
+def crease_points(points) -> np.ndarray:
+    """Boolean mask of the creases among ``points``: points whose three-point curvature exceeds
+    :data:`CREASE_CURVATURE` times the median over the region and :data:`CREASE_CONTRAST` times
+    the larger of the curvatures three points before and after them. A crease is a turn below
+    the corner threshold made at one vertex (the abs(sin) ridges of bench_fit's raster: a 43
+    degree turn at 0.05 mm steps, 15 /mm against a median of 0.27 /mm); the three-point circle
+    sees it at the vertex and at most one neighbour. A fillet or a tight bend sampled by
+    several points is curved at its neighbours too, and the rounding noise of densely sampled
+    points lifts the median with it, so neither counts.
+
+    Examples
+    --------
+    >>> x = np.linspace(0.0, 4.0, 81)
+    >>> np.flatnonzero(crease_points(np.c_[x, np.abs(x - 2.0)]))  # a 90 degree kink at x = 2
+    array([40])
+    >>> s = np.linspace(0, np.pi / 2, 12)            # a fillet: curved over all its points
+    >>> bool(crease_points(np.r_[np.c_[np.linspace(-5, 0, 50), np.zeros(50)][:-1],
+    ...                          np.c_[np.sin(s), 1 - np.cos(s)],
+    ...                          np.c_[np.ones(50), np.linspace(1, 6, 50)][1:]]).any())
+    False
+    """
+    p = np.asarray(points, dtype=float)
+    m = len(p)
+    out = np.zeros(m, dtype=bool)
+    if m < 7:
+        return out
+    r = three_point_radius(p)
+    kap = np.zeros(m)
+    np.divide(1.0, r, out=kap, where=np.isfinite(r) & (r > 0))
+    near = np.maximum(np.r_[kap[3:], np.zeros(3)], np.r_[np.zeros(3), kap[:-3]])
+    median = float(np.median(kap[1:-1]))
+    return (kap > CREASE_CURVATURE * max(median, 1e-12)) & (kap > CREASE_CONTRAST * near)
+
+
+def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
+                     spill_ratio: float | None = SPILL_RATIO):
     """Fit with knots at ``u[features]``, then add the median cutter point of every feature
     interval that holds a violation (a point farther than ``tol`` from the written curve, a
     chord the curve bows away from by more than ``tol`` plus the chord's sagitta, or a span
@@ -25,11 +72,34 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40):
     and ends after about ``log2`` of the longest interval rounds. Intervals of four or more
     segments split with a cutter point strictly inside each half; shorter ones (two or three
     segments) are split only in a round where no long interval violates, and only while the
-    Schoenberg-Whitney condition holds. Returns
-    ``(written_curve, max_error, features, iterations)`` or ``None`` when no fit was found.
+    Schoenberg-Whitney condition holds.
+
+    Creases wait for nobody, their neighbours wait for them: the least-squares error of a
+    crease (:func:`crease_points`, a kink below the corner threshold) spills into the
+    intervals beside it, which then violate although their own part of the curve needs no
+    knot. So an interval whose neighbour holds a crease and exceeds the tolerance by more than
+    ``spill_ratio`` times as much as it does (points and bow/curvature guards) is not split in
+    that round; once the crease's interval is split it is judged again. If the refinement
+    would end with no interval to split while it deferred some, the neighbours of the
+    violating intervals are split (a crease between one-segment intervals needs the knots
+    beside it). ``spill_ratio=None``: every violating interval splits (the rule before).
+    Measured with bench_fit's rasters (abs(sin) ridges at 0.05 mm steps, 5 um): the
+    refinement ended at 28-44 interior knots instead of 46-53 on the 284-point passes, and
+    after knot removal and redistribution the 2x10^4-line raster took 1774 control points
+    instead of 2211, the 10^5-line raster 9132 instead of 10887 (-16 %); compare_methods'
+    golden and synthetic paths, the corpus and qa's s3/s4/s5 programs (no crease-driven
+    deferral wins or loses there) kept every curve bit for bit. Without the
+    crease condition (any neighbour with twice the excess) smooth paths lost (the 1 um cubic
+    30 -> 37 control points); with a curvature threshold alone qa's filleted pockets did
+    (49 -> 52: a fillet is not a crease).
+
+    Returns ``(written_curve, max_error, features, iterations)`` or ``None`` when no fit was
+    found.
     """
     f = np.unique(np.asarray(features, dtype=np.int64))
     m = len(prob.points)
+    creases = None  # cumulative count of crease points, computed when first needed
+    deferred = False
     try:
         curve = _fit_with_knots(prob, prob.u[f[1:-1]])
     except SchoenbergWhitneyError:
@@ -38,23 +108,39 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40):
         written, dist, bow, u_foot = prob.measure(curve)
         bad_pts = np.flatnonzero(dist > prob.tol)
         bad_seg = np.flatnonzero(bow > 0.0)
-        if bad_pts.size == 0 and bad_seg.size == 0:
+        guarded = bool(bad_pts.size or bad_seg.size)  # an excess to compare (not the band)
+        if not guarded:
             bad_seg = prob.contour_violations(written, u_foot)
             if bad_seg.size == 0:
                 return written, float(dist.max(initial=0.0)), f, it
         # a violating point inside an interval marks it; one that is a feature marks both
         # intervals it bounds; a violating segment marks the interval that holds it
-        right = np.searchsorted(f, bad_pts, side="right") - 1
-        left = np.searchsorted(f, bad_pts, side="left") - 1
-        seg = np.searchsorted(f, bad_seg, side="right") - 1
-        interval = np.unique(np.clip(np.concatenate([right, left, seg]), 0, len(f) - 2))
-        lo, hi = f[interval], f[interval + 1]
-        mid = (lo + hi) // 2
-        # long intervals first: knots one or two cutter points apart while long intervals
-        # still violate make the curvature ripple there
-        chosen = mid[hi - lo >= SPLIT_MIN]
-        if chosen.size == 0:
-            chosen = mid[hi - lo >= 2]
+        last = len(f) - 2
+        right = np.clip(np.searchsorted(f, bad_pts, side="right") - 1, 0, last)
+        left = np.clip(np.searchsorted(f, bad_pts, side="left") - 1, 0, last)
+        seg = np.clip(np.searchsorted(f, bad_seg, side="right") - 1, 0, last)
+        violating = np.unique(np.concatenate([right, left, seg]))
+        interval = violating
+        if spill_ratio is not None and guarded and violating.size > 1:
+            if creases is None:
+                creases = np.concatenate([[0], np.cumsum(crease_points(prob.points))])
+            if creases[-1]:
+                excess = np.zeros(last + 1)
+                np.maximum.at(excess, right, dist[bad_pts] - prob.tol)
+                np.maximum.at(excess, left, dist[bad_pts] - prob.tol)
+                np.maximum.at(excess, seg, bow[bad_seg])
+                # a crease interval that can still be split (two segments or more)
+                crease = ((creases[f[1:] + 1] - creases[f[:-1]]) > 0) & (np.diff(f) >= 2)
+                pull = np.where(crease, excess, 0.0)
+                beside = np.maximum(np.r_[0.0, pull[:-1]], np.r_[pull[1:], 0.0])
+                interval = violating[spill_ratio * excess[violating] >= beside[violating]]
+                deferred = deferred or interval.size < violating.size
+        chosen = _median_splits(f, interval)
+        if chosen.size == 0 and interval.size < violating.size:
+            chosen = _median_splits(f, violating)
+        if chosen.size == 0 and deferred:
+            beside = np.setdiff1d(np.clip(np.r_[violating - 1, violating + 1], 0, last), violating)
+            chosen = _median_splits(f, beside)
         grown = np.union1d(f, chosen)
         if chosen.size == 0 or len(grown) + 2 > m - 1:
             return None
@@ -64,6 +150,19 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40):
             return None
         f = grown
     return None
+
+
+def _median_splits(f, interval):
+    """The median cutter points of the feature intervals ``interval`` (indices into ``f``):
+    of those of :data:`SPLIT_MIN` segments or more, or if none, of those of two or three."""
+    lo, hi = f[interval], f[interval + 1]
+    mid = (lo + hi) // 2
+    # long intervals first: knots one or two cutter points apart while long intervals
+    # still violate make the curvature ripple there
+    chosen = mid[hi - lo >= SPLIT_MIN]
+    if chosen.size == 0:
+        chosen = mid[hi - lo >= 2]
+    return chosen
 
 
 def knot_significance(curve: NurbsCurve):
