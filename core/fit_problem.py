@@ -193,7 +193,11 @@ class _RegionProblem:
         return np.where(np.isfinite(dist), dist, np.inf), u_foot
 
     def guards(self, written: NurbsCurve, u_foot) -> np.ndarray:
-        """Per-segment excess of the bow and curvature guards (> 0: a violation)."""
+        """Per-segment excess of the bow and curvature guards: > 0 a violation (the sampled
+        excess, or 1e-12 for a curvature beyond ``kappa_allow``); <= 0 within. Callers read
+        a value only where it is positive: with the kernels a segment that certified bounds
+        prove within (:mod:`~nurbspost.core.kernels_guards`) gets a value <= 0 other than
+        its sampled one, every positive value is the same float."""
         m = len(self.points)
         bow_check = self.bow_check and m > 1
         kappa_check = np.isfinite(self.kappa_allow) and m > 1
@@ -205,10 +209,10 @@ class _RegionProblem:
             t, cc, p = written.kernel_tck()
             allowance = self._allowance if bow_check else np.zeros(max(0, m - 1))
             u_foot = np.ascontiguousarray(u_foot, dtype=np.float64)
-            if m > 1:  # one call where the curvature verdicts need no numpy power
-                out, sure = kernels.guards_sure(t, cc, p, self.points, u_foot, bool(bow_check),
-                                                bool(kappa_check), allowance,
-                                                float(self.kappa_allow))
+            if m > 1:  # one call: bounds, and sampling where the verdicts need no numpy power
+                out, sure, _ = kernels.guards_bound(t, cc, p, self.points, u_foot, bool(bow_check),
+                                                    bool(kappa_check), allowance,
+                                                    float(self.kappa_allow))
                 if sure:
                     return out
             bow, s1, cross2 = kernels.guards_raw(t, cc, p, self.points, u_foot,

@@ -101,8 +101,9 @@ def test_candidate_checks_match_the_numpy_code(numpy_path):
         for (dk, uk), (dn, un) in zip(got, ref):
             assert np.array_equal(dk, dn) and np.array_equal(uk, un), trial
         uf = got[0][1]
-        assert np.array_equal(prob.guards(written, uf),
-                              numpy_path(lambda: prob.guards(written, uf))), trial
+        # the guards' contract: the same positive values, <= 0 where the numpy code's are
+        assert np.array_equal(np.maximum(prob.guards(written, uf), 0.0),
+                              np.maximum(numpy_path(lambda: prob.guards(written, uf)), 0.0)), trial
 
 
 def test_fit_chain_is_the_same_with_and_without_kernels(numpy_path):
@@ -278,14 +279,15 @@ def test_refit_finish_leaves_refinement_and_singular_systems_to_numpy():
 
 
 def test_one_call_guards_match_the_numpy_code_and_defer_near_ties(numpy_path):
-    """kernels.guards_sure (bow and curvature guards in one call, curvature verdicts by
-    libm's power with a margin): the numpy code's array where it is sure; a curvature
-    within the margin of kappa_allow is left to the three-stage path (numpy's power)."""
+    """kernels.guards_bound (bow and curvature guards in one call, segments proven by
+    certified bounds, curvature verdicts by libm's power with a margin): the numpy code's
+    positive values, and <= 0 wherever the numpy code has <= 0; a curvature within the
+    margin of kappa_allow is left to the three-stage path (numpy's power)."""
     from nurbspost.core.curve import curvature_of
     from nurbspost.core.lsq import SchoenbergWhitneyError
 
     rng = np.random.default_rng(21)
-    seen = {"sure": 0, "deferred": 0, "marked": 0}
+    seen = {"sure": 0, "deferred": 0, "marked": 0, "proven": 0, "sampled": 0}
     for trial in range(40):
         prob = _problem(rng, m=int(rng.integers(12, 160)), d=int(rng.integers(2, 4)))
         a, b = prob.u[0], prob.u[-1]
@@ -304,13 +306,56 @@ def test_one_call_guards_match_the_numpy_code_and_defer_near_ties(numpy_path):
         prob.bow_check = trial % 5 != 4
         prob.guards(written, uf)                      # fills the bow allowance
         allowance = prob._allowance if prob.bow_check else np.zeros(len(uf) - 1)
-        _, sure = kernels.guards_sure(*written.kernel_tck(), prob.points, uf, prob.bow_check,
-                                      True, allowance, prob.kappa_allow)
+        _, sure, proven = kernels.guards_bound(*written.kernel_tck(), prob.points, uf,
+                                               prob.bow_check, True, allowance, prob.kappa_allow)
         seen["sure" if sure else "deferred"] += 1
         got = prob.guards(written, uf)
-        assert np.array_equal(got, numpy_path(lambda: prob.guards(written, uf))), trial
+        want = numpy_path(lambda: prob.guards(written, uf))
+        assert np.array_equal(np.maximum(got, 0.0), np.maximum(want, 0.0)), trial
+        if sure:
+            seen["proven"] += proven
+            seen["sampled"] += int(np.sum(got == want))
         seen["marked"] += int(np.any(got == 1e-12) or np.any(kap > prob.kappa_allow))
     assert seen["sure"] > 10 and seen["deferred"] > 5 and seen["marked"] > 10, seen
+    assert seen["proven"] > 100 and seen["sampled"] > 100, seen
+
+
+def test_bounded_guards_prove_only_what_sampling_confirms():
+    """The bounds of kernels.guards_bound on tight allowances: a segment the bounds prove
+    has every sampled bow value (the 1/4, 1/2, 3/4 samples of the numpy code) within its
+    allowance, and every segment whose samples exceed it gets exactly the sampled excess;
+    allowances set just above the sampled bows leave some segments to sampling."""
+    from nurbspost.core.distance import segment_distances
+    from nurbspost.core.lsq import SchoenbergWhitneyError
+
+    rng = np.random.default_rng(5)
+    proven_total = 0
+    exceeded = 0
+    for trial in range(30):
+        prob = _problem(rng, m=int(rng.integers(12, 120)), d=int(rng.integers(2, 4)))
+        a, b = prob.u[0], prob.u[-1]
+        nk = int(rng.integers(1, max(2, len(prob.u) // 6)))
+        t = clamped_knots(np.unique(np.round(np.sort(rng.uniform(a, b, nk)), 4)), a, b)
+        try:
+            written = prob.quantizer.curve(lsq_spline(prob.u, prob.targets, t, 3))
+        except SchoenbergWhitneyError:
+            continue
+        uf = prob.foot_points(written)[1]
+        lo, h = uf[:-1], np.diff(uf)
+        p = prob.points
+        bow = np.max([segment_distances(written(lo + f * h), p[:-1], p[1:])
+                      for f in (0.25, 0.5, 0.75)], axis=0)
+        # allowances from 0.5x to 3x the sampled bow: both sides of every margin
+        allowance = np.ascontiguousarray(bow * rng.uniform(0.5, 3.0, bow.size))
+        out, sure, proven = kernels.guards_bound(*written.kernel_tck(), p, uf, True, False,
+                                                 allowance, np.inf)
+        assert sure
+        over = bow > allowance
+        assert np.array_equal(out[over], bow[over] - allowance[over]), trial
+        assert np.all(out[~over] <= 0.0), trial
+        proven_total += proven
+        exceeded += int(over.sum())
+    assert proven_total > 50 and exceeded > 50, (proven_total, exceeded)
 
 
 def test_curvature_by_the_kernel_is_curvature_of(numpy_path):
@@ -347,3 +392,40 @@ def test_refits_and_verdicts_are_kept_per_problem_and_dropped_when_it_changes():
     prob.start_tangent = np.array([0.0, 1.0, 0.0])
     c2 = fit_problem._fit_with_knots(prob, knots)
     assert c2 is not c1 and not np.array_equal(c2.control_points, c1.control_points)
+
+
+def test_three_point_radius_kernel_is_the_numpy_code(numpy_path):
+    """smoothing.three_point_radius by the kernel: the numpy code's floats in 2-D and 3-D
+    (large and tiny coordinates, exactly collinear points), and
+    the numpy code's error for a zero-length segment."""
+    from nurbspost.core.smoothing import three_point_radius
+
+    rng = np.random.default_rng(3)
+    checked = 0
+    for trial in range(40):
+        d = 2 + trial % 2
+        m = int(rng.integers(2, 300))
+        scale = 10.0 ** rng.integers(-90, 90) if trial % 4 == 3 else 10.0 ** rng.integers(-3, 4)
+        p = np.round(rng.normal(size=(m, d)).cumsum(axis=0) * scale, 3 if trial % 2 else 12)
+        if trial % 5 == 0 and m > 4:
+            p[2] = 0.5 * (p[1] + p[3])             # collinear (to rounding)
+            p[m // 2] = p[m // 2 - 1] + 2.0 * (p[m // 2 - 1] - p[m // 2 - 2])  # straight on
+        p = np.ascontiguousarray(p)
+        if np.any(np.all(np.diff(p, axis=0) == 0, axis=1)):
+            continue
+        got = three_point_radius(p)
+        want = numpy_path(lambda: three_point_radius(p))
+        assert np.array_equal(got, want), trial
+        checked += 1
+        if trial % 7 == 0 and m > 3:
+            q = p.copy()
+            q[m // 2] = q[m // 2 - 1]
+            with pytest.raises(ValueError) as a:
+                three_point_radius(q)
+            with pytest.raises(ValueError) as b:
+                numpy_path(lambda: three_point_radius(q))
+            assert str(a.value) == str(b.value) and "coincide" in str(a.value)
+    assert checked > 30
+    # exact collinearity and the ends: inf, as the numpy code has it
+    line = np.c_[np.arange(6.0), 2 * np.arange(6.0), np.zeros(6)]
+    assert np.all(np.isinf(three_point_radius(line)))
