@@ -46,6 +46,7 @@ import math
 
 import numpy as np
 
+from . import kernels
 from .vertices import _as_points, _check_distinct, _cross_norm, _positive
 
 __all__ = [
@@ -83,6 +84,10 @@ def three_point_radius(points) -> np.ndarray:
     array([inf,  1., inf, inf])
     """
     p = _as_points(points)
+    if kernels.ENABLED and p.dtype == np.float64 and p.flags.c_contiguous:
+        out, first = kernels.three_point_radius(p)  # the same floats, one compiled pass
+        if first < 0:
+            return out
     d = np.diff(p, axis=0)
     _check_distinct(p, np.linalg.norm(d, axis=1))
     out = np.full(p.shape[0], np.inf)
