@@ -363,7 +363,11 @@ def piece_band_bound(curve, points, u_foot, *, sagitta_tol: float = 1e-4) -> flo
     return float(segment_band_bounds(curve, points, u_foot, sagitta_tol=sagitta_tol).max(initial=0.0))
 
 
-def segment_band_bounds(curve, points, u_foot, *, sagitta_tol: float = 1e-4) -> np.ndarray:
+BAND_SAGITTA = 1e-4
+"""Chord sagitta (mm) of the samples of :func:`segment_band_bounds` (its default)."""
+
+
+def segment_band_bounds(curve, points, u_foot, *, sagitta_tol: float = BAND_SAGITTA) -> np.ndarray:
     """:func:`piece_band_bound` per segment: ``(n - 1,)`` upper bounds, entry ``i`` for the
     part of the curve between the foot parameters of points ``i`` and ``i + 1`` (the parts
     before the first and after the last foot parameter count to the first and last segment).

@@ -13,7 +13,8 @@ import numpy as np
 from . import kernels, lsq
 from .curve import NurbsCurve, curvature_of
 from .smoothing import three_point_radius
-from .distance import Segments, curve_polyline_deviation, segment_band_bounds, segment_distances
+from .distance import (BAND_SAGITTA, Segments, curve_polyline_deviation, segment_band_bounds,
+                       segment_distances)
 from .lsq import chord_parameters, clamped_knots, interpolating_spline, lsq_spline, segment_lengths
 
 
@@ -159,8 +160,19 @@ class _RegionProblem:
         if not np.isfinite(self.contour_tol) or len(self.points) < 2:
             return np.zeros(0, dtype=np.int64)
         # the bound from the points' correspondence (linear, a few evaluations) proves most
-        # candidates; only where it does not is the exact bound computed
-        if np.all(segment_band_bounds(written, self.points, u_foot) <= self.contour_tol):
+        # candidates; only where it does not is the exact bound computed. With the kernels
+        # one call decides that bound's verdict (certified bounds, samples where they do
+        # not decide) or leaves it to the bound itself
+        verdict = kernels.BAND_NUMPY
+        if kernels.ENABLED and written.kernel_tck() is not None and self._kernel_points():
+            t, cc, p = written.kernel_tck()
+            verdict = kernels.band_verdict(t, cc, p, self.points,
+                                           np.ascontiguousarray(u_foot, dtype=np.float64),
+                                           BAND_SAGITTA, float(self.contour_tol))
+            if verdict == kernels.BAND_PASS:
+                return np.zeros(0, dtype=np.int64)
+        if verdict == kernels.BAND_NUMPY and np.all(
+                segment_band_bounds(written, self.points, u_foot) <= self.contour_tol):
             return np.zeros(0, dtype=np.int64)
         if self._segments is None:
             self._segments = Segments([self.points])

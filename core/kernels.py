@@ -45,7 +45,8 @@ from .kernels_spline import curvature_parts, evaluate  # noqa: E402
 from .kernels_fit import foot_points, guards_finish, guards_raw, newton, within_between  # noqa: E402
 from .kernels_lsq import (REFIT_NUMPY, REFIT_OK, REFIT_SINGULAR, lsq_kkt, refit_finish,  # noqa: E402
                           refit_system, schoenberg_whitney)
-from .kernels_band import band_finish, band_pilot, band_samples  # noqa: E402
+from .kernels_band import (BAND_FAIL, BAND_NUMPY, BAND_PASS, band_finish, band_pilot,  # noqa: E402
+                           band_samples, band_verdict)
 from .kernels_guards import guards_bound  # noqa: E402
 from .kernels_points import three_point_radius  # noqa: E402
 
@@ -54,5 +55,5 @@ _jit_machinery.register(__name__)
 __all__ = ["ENABLED", "MAX_DIM", "curvature_parts", "evaluate", "foot_points", "guards_finish", "guards_raw",
            "newton", "within_between", "lsq_kkt", "schoenberg_whitney", "refit_system",
            "refit_finish", "REFIT_OK", "REFIT_NUMPY", "REFIT_SINGULAR", "band_finish",
-           "band_pilot", "band_samples", "guards_bound",
+           "band_pilot", "band_samples", "band_verdict", "BAND_PASS", "BAND_FAIL", "BAND_NUMPY", "guards_bound",
            "three_point_radius"]

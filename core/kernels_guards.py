@@ -67,24 +67,13 @@ _MAX_CROSSED = 4  # knots a gap may cross for its bound (more: sampled)
 
 
 @jit
-def guards_bound(t, c, k, pts, uf, bow_check, kappa_check, allowance, kappa_allow):
-    """:meth:`_RegionProblem.guards` of a plain cubic at the foot parameters ``uf`` (in the
-    domain or nan): per segment the bow excess over ``allowance`` and the curvature mark
-    (``max(v, 1e-12)`` where a sample exceeds ``kappa_allow``), nan -> inf; segments the
-    bounds of the module docstring prove get a value ``<= 0`` instead of their sampled one.
-    Returns ``(out, sure, proven)``: ``sure`` False where a sampled curvature verdict needs
-    numpy's power (the caller then takes the three-stage path), ``proven`` the number of
-    segments decided without sampling their bow."""
+def _slack(t, c, pts):
+    """The rounding slack of the bounds, from the largest coordinate (control points and
+    cutter points) and the shortest knot span: ``(e_pos, e_d1, e_d2, usable)``, bounds of the
+    float error of a position (with a distance to a segment), of C' and of C''."""
     m, d = pts.shape
-    ns = m - 1
-    lo_d = t[3]
-    hi_d = t[t.size - 4]
-    n_c = c.shape[0]
-    out = np.empty(max(ns, 0))
-    buf = np.empty((4, d))
-    # slack of the bounds: the largest coordinate and the shortest knot span
     cmax = 0.0
-    for i in range(n_c):
+    for i in range(c.shape[0]):
         for j in range(d):
             cmax = max(cmax, abs(c[i, j]))
     pmax = 0.0
@@ -99,7 +88,51 @@ def guards_bound(t, c, k, pts, uf, bow_check, kappa_check, allowance, kappa_allo
     e_pos = 64.0 * _EPS * (cmax + pmax)
     e_d1 = 64.0 * _EPS * cmax * 6.0 / hmin
     e_d2 = 256.0 * _EPS * cmax * 12.0 / (hmin * hmin)
-    usable = (cmax < np.inf and pmax < np.inf and hmin < np.inf and e_d2 < np.inf)
+    usable = cmax < np.inf and pmax < np.inf and hmin < np.inf and e_d2 < np.inf
+    return e_pos, e_d1, e_d2, usable
+
+
+@inline
+def _second_max(t, c, d, ea, eb, n2a, n2b, span, e_d2, buf):
+    """An upper bound of ``|C''|`` between two parameters in the intervals ``ea``, ``eb``
+    where ``|C''|`` is ``n2a``, ``n2b`` (C'' is piecewise linear: its largest norm is at an
+    end or at a knot between, each evaluated, plus the slack ``2 e_d2``); -1 where no bound
+    is taken (outside the domain, nan, a repeated knot inside, more than
+    :data:`_MAX_CROSSED` knots)."""
+    if ea < 0 or eb < 0:
+        return -1.0
+    if ea > eb:
+        ea, eb = eb, ea
+    big_m = max(n2a, n2b)
+    if not (big_m == big_m and span == span and eb - ea <= _MAX_CROSSED):
+        return -1.0
+    for j in range(ea + 1, eb + 1):  # the knots t[j] inside: C''(t[j])
+        if t[j + 1] == t[j] or t[j] == t[j - 1]:
+            return -1.0
+        bb = _cubic_levels(t, j, t[j])
+        _combine4(c, j - 3, d, bb[8], bb[9], bb[10], bb[11], buf, 3)
+        big_m = max(big_m, np.sqrt(_dot(buf, 3, 3, d)))
+    if not big_m < np.inf:
+        return -1.0
+    return big_m + 2.0 * e_d2
+
+
+@jit
+def guards_bound(t, c, k, pts, uf, bow_check, kappa_check, allowance, kappa_allow):
+    """:meth:`_RegionProblem.guards` of a plain cubic at the foot parameters ``uf`` (in the
+    domain or nan): per segment the bow excess over ``allowance`` and the curvature mark
+    (``max(v, 1e-12)`` where a sample exceeds ``kappa_allow``), nan -> inf; segments the
+    bounds of the module docstring prove get a value ``<= 0`` instead of their sampled one.
+    Returns ``(out, sure, proven)``: ``sure`` False where a sampled curvature verdict needs
+    numpy's power (the caller then takes the three-stage path), ``proven`` the number of
+    segments decided without sampling their bow."""
+    m, d = pts.shape
+    ns = m - 1
+    lo_d = t[3]
+    hi_d = t[t.size - 4]
+    out = np.empty(max(ns, 0))
+    buf = np.empty((4, d))
+    e_pos, e_d1, e_d2, usable = _slack(t, c, pts)
     # position, C', C'' at each foot parameter (clipped): its interval, |C'|, |C''|, and the
     # curvature parts of the feet (the same floats as guards_raw's)
     xp = np.empty(m)
@@ -138,29 +171,12 @@ def guards_bound(t, c, k, pts, uf, bow_check, kappa_check, allowance, kappa_allo
         v = 0.0
         kv = True
         # ---- the bound of the segment: M over the gap, then the bow bound
-        have_m = False
-        big_m = 0.0
-        span = 0.0
         bow_done = False
-        ea = ellp[i]
-        eb = ellp[i + 1]
-        if usable and ea >= 0 and eb >= 0:
-            if ea > eb:
-                ea, eb = eb, ea
-            span = abs(xp[i + 1] - xp[i])
-            big_m = max(n2p[i], n2p[i + 1])
-            ok = big_m == big_m and span == span and eb - ea <= _MAX_CROSSED
-            if ok:
-                for j in range(ea + 1, eb + 1):  # the knots t[j] inside the gap: C''(t[j])
-                    if t[j + 1] == t[j] or t[j] == t[j - 1]:
-                        ok = False
-                        break
-                    bb = _cubic_levels(t, j, t[j])
-                    _combine4(c, j - 3, d, bb[8], bb[9], bb[10], bb[11], buf, 3)
-                    big_m = max(big_m, np.sqrt(_dot(buf, 3, 3, d)))
-            if ok and big_m < np.inf:
-                have_m = True
-                big_m = big_m + 2.0 * e_d2
+        span = abs(xp[i + 1] - xp[i])
+        big_m = -1.0
+        if usable:
+            big_m = _second_max(t, c, d, ellp[i], ellp[i + 1], n2p[i], n2p[i + 1], span, e_d2, buf)
+        have_m = big_m >= 0.0
         end_a = end_b = slack = 0.0
         if bow_check and have_m:
             end_a = _segdist(posp, i, pts, i, d)

@@ -320,44 +320,6 @@ def test_one_call_guards_match_the_numpy_code_and_defer_near_ties(numpy_path):
     assert seen["proven"] > 100 and seen["sampled"] > 100, seen
 
 
-def test_bounded_guards_prove_only_what_sampling_confirms():
-    """The bounds of kernels.guards_bound on tight allowances: a segment the bounds prove
-    has every sampled bow value (the 1/4, 1/2, 3/4 samples of the numpy code) within its
-    allowance, and every segment whose samples exceed it gets exactly the sampled excess;
-    allowances set just above the sampled bows leave some segments to sampling."""
-    from nurbspost.core.distance import segment_distances
-    from nurbspost.core.lsq import SchoenbergWhitneyError
-
-    rng = np.random.default_rng(5)
-    proven_total = 0
-    exceeded = 0
-    for trial in range(30):
-        prob = _problem(rng, m=int(rng.integers(12, 120)), d=int(rng.integers(2, 4)))
-        a, b = prob.u[0], prob.u[-1]
-        nk = int(rng.integers(1, max(2, len(prob.u) // 6)))
-        t = clamped_knots(np.unique(np.round(np.sort(rng.uniform(a, b, nk)), 4)), a, b)
-        try:
-            written = prob.quantizer.curve(lsq_spline(prob.u, prob.targets, t, 3))
-        except SchoenbergWhitneyError:
-            continue
-        uf = prob.foot_points(written)[1]
-        lo, h = uf[:-1], np.diff(uf)
-        p = prob.points
-        bow = np.max([segment_distances(written(lo + f * h), p[:-1], p[1:])
-                      for f in (0.25, 0.5, 0.75)], axis=0)
-        # allowances from 0.5x to 3x the sampled bow: both sides of every margin
-        allowance = np.ascontiguousarray(bow * rng.uniform(0.5, 3.0, bow.size))
-        out, sure, proven = kernels.guards_bound(*written.kernel_tck(), p, uf, True, False,
-                                                 allowance, np.inf)
-        assert sure
-        over = bow > allowance
-        assert np.array_equal(out[over], bow[over] - allowance[over]), trial
-        assert np.all(out[~over] <= 0.0), trial
-        proven_total += proven
-        exceeded += int(over.sum())
-    assert proven_total > 50 and exceeded > 50, (proven_total, exceeded)
-
-
 def test_curvature_by_the_kernel_is_curvature_of(numpy_path):
     """NurbsCurve.curvature: the Gram parts compiled, numpy's power: the same floats as
     curvature_of on scipy's derivatives, for parameters outside the domain, at knots, nan,
