@@ -286,11 +286,56 @@ def _lsq_dense(u, q, t, k, idx, start_tangent, end_tangent) -> NurbsCurve:
 
 
 def interpolating_spline(u, points, k: int = 3) -> NurbsCurve:
-    """Cubic spline through every point (clamped, not-a-knot style knots by averaging)."""
-    from scipy.interpolate import make_interp_spline
-
+    """Cubic spline through every point (clamped, not-a-knot style knots by averaging):
+    scipy's ``make_interp_spline``. For a cubic through finite points on strictly increasing
+    parameters, its own steps are taken directly (the not-a-knot knots, the banded
+    collocation matrix, LAPACK's ``gbsv``: the same floats, without its argument handling,
+    ~100 -> ~40 us); anything else, or a singular system, goes through it."""
     u = np.asarray(u, dtype=float)
     q = np.asarray(points, dtype=float)
     k = min(k, len(u) - 1)
+    fast = _interp_cubic(u, q) if k == 3 else None
+    if fast is not None:
+        return NurbsCurve._plain(3, *fast)
+    from scipy.interpolate import make_interp_spline
+
     spl = make_interp_spline(u, q, k=k)
     return NurbsCurve(k, spl.t, spl.c)
+
+
+def _interp_cubic(u, q):
+    """``(t, c)`` of ``make_interp_spline(u, q, k=3)`` by its own steps, or None where that
+    function must decide (its checks, errors, other layouts)."""
+    if _SCIPY_INTERP is None or u.ndim != 1 or q.ndim != 2 or q.shape[0] != u.size or u.size < 4:
+        return None
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(q)) and np.all(u[1:] > u[:-1])):
+        return None
+    not_a_knot, coloc, gbsv = _SCIPY_INTERP
+    t = not_a_knot(u, 3)
+    nt = t.size - 4
+    if nt != u.size:
+        return None
+    ab = np.zeros((10, nt), dtype=np.float64, order="F")
+    coloc(u, t, 3, ab.T, 0)
+    rhs = np.empty((nt, q.shape[1]), dtype=np.float64)
+    rhs[:] = q
+    _, _, c, info = gbsv(3, 3, ab, rhs, overwrite_ab=True, overwrite_b=True)
+    if info != 0 or not np.all(np.isfinite(c)):
+        return None
+    return t, np.ascontiguousarray(c)
+
+
+def _scipy_interp():
+    """scipy's steps of ``make_interp_spline`` (private names: None where they moved)."""
+    try:
+        from scipy.interpolate import _dierckx
+        from scipy.interpolate._bsplines import _not_a_knot
+        from scipy.linalg import get_lapack_funcs
+
+        gbsv, = get_lapack_funcs(("gbsv",), (np.zeros((2, 2)), np.zeros((2, 2))))
+        return _not_a_knot, _dierckx._coloc, gbsv
+    except (ImportError, AttributeError):  # pragma: no cover - another scipy layout
+        return None
+
+
+_SCIPY_INTERP = _scipy_interp()
