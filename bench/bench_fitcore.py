@@ -4,8 +4,8 @@ Makes an N-line raster (``bench_fit.raster``), records the ``fit_chain`` calls t
 fit makes on it, and replays them: CPU per fitted region with the kernels and with the numpy
 code (``kernels.ENABLED`` off), a digest of every piece's raw floats (both must agree), and
 the CPU per call of the numerics the fitter's decisions call (a refit with the writer's
-rounding, a candidate's foot points, guards and band bound, a curvature sampling), on the
-candidates the replay met. Figures are process CPU seconds, best of ``--repeat``; the load
+rounding, a candidate's foot points, guards, band bound and contour check, a curvature
+sampling, a region's three-point radii), on the candidates the replay met. Figures are process CPU seconds, best of ``--repeat``; the load
 average is printed beside them (the machine is shared).
 
     python bench/bench_fitcore.py [--lines 20000] [--repeat 3]
@@ -31,6 +31,7 @@ from nurbspost.core import fit_problem, kernels, knots  # noqa: E402
 from nurbspost.core.distance import segment_band_bounds  # noqa: E402
 from nurbspost.core.fit import fit_chain  # noqa: E402
 from nurbspost.core.lsq import SchoenbergWhitneyError  # noqa: E402
+from nurbspost.core.smoothing import three_point_radius  # noqa: E402
 import nurbspost.pipeline.stream as stream  # noqa: E402
 from nurbspost.pipeline.fit import fit_path  # noqa: E402
 from nurbspost.pipeline.options import FitOptions  # noqa: E402
@@ -148,6 +149,16 @@ def main(argv=None):
         for (prob, w), uf in zip(cands, feet):
             segment_band_bounds(w, prob.points, uf)
 
+    def contour():
+        for (prob, w), uf in zip(cands, feet):
+            prob.contour_violations(w, uf)
+
+    regions = list({id(prob): prob for prob, _ in met}.values())
+
+    def radius():
+        for prob in regions:
+            three_point_radius(prob.points)
+
     samples = []
     for _, w in cands[::2]:
         e = np.unique(w.knots)
@@ -163,6 +174,8 @@ def main(argv=None):
     for label, f, count in (("refit + writer's rounding", refits, len(met)),
                             ("foot points", foot, len(cands)), ("guards", guards, len(cands)),
                             ("band bound", band, len(cands)),
+                            ("contour check (band verdict)", contour, len(cands)),
+                            ("three-point radius of a region", radius, len(regions)),
                             ("curvature (20 per span)", curvature, len(samples))):
         row = []
         for _, on in modes:
