@@ -13,7 +13,7 @@ from ..pipeline.options import FitOptions, program_format
 from ..pipeline.report import copied_report
 from .options import (contour_tol_option, fit_options, five_axis_options, jobs_option,
                       output_option, progress, quiet_option, read_input_text, tol_option, wired,
-                      write_output)
+                      write_outputs)
 
 
 @click.command("fit")
@@ -54,9 +54,8 @@ def fit_command(input, output, tol, contour_tol, fmt, feed, method, parameters, 
         if fmt != "g06.2":
             raise click.UsageError("a DXF input can only be written as --format g06.2")
         text, summary = dxf_program(input, feed, tol)
-        write_output(output, [text])
-        if report:
-            write_output(report, [json.dumps(summary, indent=2, sort_keys=True) + "\n"])
+        write_outputs([(output, [text]),
+                       (report, [json.dumps(summary, indent=2, sort_keys=True) + "\n"])])
         return
     if fallback_copy and fmt == "dxf":
         raise click.UsageError("--fallback-copy needs a G-code output, not --format dxf")
@@ -83,15 +82,13 @@ def fit_command(input, output, tol, contour_tol, fmt, feed, method, parameters, 
         if not (fallback_copy and copy_on_failure(exc)):
             raise
         copied = copied_report(input, source, failure_message(exc))
-        write_output(output, [source])
-        if report:
-            write_output(report, [json.dumps(copied, indent=2, sort_keys=True) + "\n"])
+        write_outputs([(output, [source]),
+                       (report, [json.dumps(copied, indent=2, sort_keys=True) + "\n"])])
         click.echo(f"{input}: not fitted, input copied unchanged to {output} "
                    f"(--fallback-copy): {copied['error']}", err=True)
         return
-    write_output(output, [fitted_dxf(run.text, program.units) if fmt == "dxf" else run.text])
-    if report:
-        write_output(report, [run.report_json()])
+    write_outputs([(output, [fitted_dxf(run.text, program.units) if fmt == "dxf" else run.text]),
+                   (report, [run.report_json()])])
     if not quiet:
         _summary(input, run.report)
 

@@ -14,7 +14,7 @@ import sys
 import click
 
 from ..core.errors import NurbspostError, OptionError
-from ..pipeline.io import read_text, write_atomic
+from ..pipeline.io import read_text, write_atomic, write_files
 
 tol_option = click.option(
     "--tol", type=click.FloatRange(min=0, min_open=True), default=0.005, show_default=True,
@@ -109,6 +109,13 @@ def write_output(path: str, chunks) -> None:
     """:func:`~nurbspost.pipeline.io.write_atomic` with its error as a click error."""
     with library_errors():
         write_atomic(path, chunks)
+
+
+def write_outputs(pairs) -> None:
+    """:func:`~nurbspost.pipeline.io.write_files` (``(path, chunks)`` pairs, None paths
+    skipped: all written or none) with its error as a click error."""
+    with library_errors():
+        write_files(pairs)
 
 
 def progress(items, length, label: str, quiet: bool):

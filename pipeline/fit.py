@@ -212,48 +212,53 @@ def _fit_path(src, input, output, options, report, on_progress, phases, window, 
     """:func:`fit_path` reading the file ``src`` (``input`` names it in messages)."""
     from ..gcode.flow import file_jump_targets
     from ..gcode.reader import file_chunks, read_items
-    from .io import atomic_output, read_text, write_atomic
+    from .io import atomic_outputs, read_text, write_files
     from .regions import RegionLog, report_chunks
 
     # runs of plain G1 lines as arrays; the lines jumps name stay as written
     blocks = read_items(file_chunks(src), input, file_jump_targets(src))
     kw = {} if window is None else {"window": window}
     try:
-        with atomic_output(output) as write:
+        # both temporary files made before the fit: an unwritable report writes nothing
+        with atomic_outputs([output, report]) as (write, write_report):
             res = fit_blocks(blocks, input, options, write, on_progress=on_progress,
                              phases=phases, units=lambda: blocks.units, whole_on_rotary=True,
                              jobs=jobs, regions=RegionLog(), **kw)
+            rep = stream_report(res, options)
+            rep["seconds"] = round(time.perf_counter() - t0, 3)
+            if write_report:    # the regions are read back from disk one at a time
+                for chunk in report_chunks(rep):
+                    write_report(chunk)
+        return rep
     except NeedsWholeProgram:       # a rotary move: the program is streamed again, by segments
-        rep = _fit_rotary_path(src, input, output, options, on_progress, phases)
+        rep = _fit_rotary_path(src, input, output, report, options, on_progress, phases, t0)
         if rep is None:             # orientation vectors: read and fitted whole
             run = fit_program_whole(read_program(read_text(src), input), options, on_progress)
-            write_atomic(output, [run.text])
-            if report:
-                write_atomic(report, [run.report_json()])
+            write_files([(output, [run.text]), (report, [run.report_json()])])
             return run.report
-    else:
-        rep = stream_report(res, options)
-    rep["seconds"] = round(time.perf_counter() - t0, 3)
-    if report:      # the regions are read back from disk one at a time (pipeline/regions.py)
-        write_atomic(report, report_chunks(rep))
     return rep
 
 
-def _fit_rotary_path(src, input, output, options, on_progress, phases):
+def _fit_rotary_path(src, input, output, report, options, on_progress, phases, t0):
     """The report of the rotary stream (:mod:`.rotary_stream`) of the file ``src`` into
-    ``output``; None (nothing written) for a program with orientation vectors."""
+    ``output`` (and ``report``); None (nothing written) for a program with orientation
+    vectors."""
     from ..gcode.flow import file_jump_targets
     from ..gcode.reader import file_lines, read_blocks
-    from .io import atomic_output
-    from .regions import RegionLog
+    from .io import atomic_outputs
+    from .regions import RegionLog, report_chunks
     from .rotary_stream import fit_rotary_blocks
 
     blocks = read_blocks(file_lines(src), input, file_jump_targets(src))
     try:
-        with atomic_output(output) as write:
+        with atomic_outputs([output, report]) as (write, write_report):
             rep, _ = fit_rotary_blocks(blocks, input, options, write, on_progress=on_progress,
                                        phases=phases, units=lambda: blocks.units,
                                        regions=RegionLog())
+            rep["seconds"] = round(time.perf_counter() - t0, 3)
+            if write_report:
+                for chunk in report_chunks(rep):
+                    write_report(chunk)
     except NeedsWholeProgram:
         return None
     return rep

@@ -42,7 +42,7 @@ import dataclasses
 from ..core.errors import NurbspostError, OptionError
 from ..gcode.reader import read_program
 from .fit import dxf_program, fit_program, fitted_dxf
-from .io import read_text, write_atomic
+from .io import read_text, write_files
 from .options import OUTPUT_FORMATS, FitOptions, program_format
 from .report import copied_report
 
@@ -140,9 +140,8 @@ def fit_file(input: str, output: str = "-", *, report: str | None = None,
             raise OptionError("--format", "a DXF input can only be written as --format g06.2")
         fit_options(tol, contour_tol, **options)  # the same checks of the options
         text, summary = dxf_program(input, feed, tol)
-        write_atomic(output, [text])
-        if report:
-            write_atomic(report, [json.dumps(summary, indent=2, sort_keys=True) + "\n"])
+        write_files([(output, [text]),
+                     (report, [json.dumps(summary, indent=2, sort_keys=True) + "\n"])])
         return summary
     if fallback_copy and format == "dxf":
         raise OptionError("--fallback-copy", "needs a G-code output, not --format dxf")
@@ -154,9 +153,7 @@ def fit_file(input: str, output: str = "-", *, report: str | None = None,
         if not (fallback_copy and copy_on_failure(exc)):
             raise
         out, rep = source, copied_report(input, source, failure_message(exc))
-    write_atomic(output, [out])
-    if report:
-        write_atomic(report, [json.dumps(rep, indent=2, sort_keys=True) + "\n"])
+    write_files([(output, [out]), (report, [json.dumps(rep, indent=2, sort_keys=True) + "\n"])])
     return rep
 
 

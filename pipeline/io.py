@@ -108,30 +108,90 @@ class atomic_output:
             self._size = 0
 
     def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self._commit()
+            return False
+        self._discard()
+        if issubclass(exc_type, OSError):   # writing the temporary file failed (disk full)
+            raise OutputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
+        return False
+
+    def _commit(self) -> None:
+        """Flush, close and rename the temporary file to the path (stdout: copy it there)."""
         try:
-            if exc_type is None:
-                self._flush()
-                if self.path == "-":
-                    self._fh.seek(0)
-                    while True:
-                        data = self._fh.read(1 << 20)
-                        if not data:
-                            break
-                        sys.stdout.buffer.write(data)
-                    sys.stdout.buffer.flush()
-                    self._fh.close()
-                else:
-                    self._fh.close()
-                    os.chmod(self._tmp, _file_mode(self.path))
-                    os.replace(self._tmp, self.path)
-                return False
+            self._flush()
+            if self.path == "-":
+                self._fh.seek(0)
+                while True:
+                    data = self._fh.read(1 << 20)
+                    if not data:
+                        break
+                    sys.stdout.buffer.write(data)
+                sys.stdout.buffer.flush()
+                self._fh.close()
+            else:
+                self._fh.close()
+                os.chmod(self._tmp, _file_mode(self.path))
+                os.replace(self._tmp, self.path)
         except OSError as err:
-            exc_type, exc = OSError, err
+            self._discard()
+            raise OutputError(f"{self.path}: cannot write: {err.strerror or err}") from None
+
+    def _discard(self) -> None:
+        """Close and remove the temporary file (nothing reaches the path)."""
         with contextlib.suppress(OSError):
             self._fh.close()
         if self._tmp is not None:
             with contextlib.suppress(OSError):
                 os.unlink(self._tmp)
-        if exc_type is OSError:
-            raise OutputError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
-        return False
+
+
+@contextlib.contextmanager
+def atomic_outputs(paths: list):
+    """``with atomic_outputs([out, report]) as (write, write_report):`` several files written
+    as one, each as :class:`atomic_output` writes it: every temporary file is made before the
+    block runs (so a path that cannot be written fails before anything is written, a report
+    beside an output too), and all are renamed, in the order given, when the block ends
+    without an exception, else all removed. A path None gets the writer None."""
+    outs = []
+    try:
+        for path in paths:
+            out = atomic_output(path) if path is not None else None
+            if out is not None:
+                out.__enter__()
+            outs.append(out)
+    except BaseException:
+        for out in outs:
+            if out is not None:
+                out._discard()
+        raise
+    try:
+        yield [out.write if out is not None else None for out in outs]
+    except BaseException as exc:
+        for out in outs:
+            if out is not None:
+                out._discard()
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            name = next(p for p in paths if p is not None)
+            raise OutputError(f"{name}: cannot write: {exc.strerror or exc}") from None
+        raise
+    for k, out in enumerate(outs):
+        if out is None:
+            continue
+        try:
+            out._commit()
+        except BaseException:
+            for later in outs[k + 1:]:
+                if later is not None:
+                    later._discard()
+            raise
+
+
+def write_files(pairs) -> None:
+    """Write ``(path, chunks)`` pairs as one (:func:`atomic_outputs`; a pair whose path is
+    None is skipped): nothing is written unless every file can be."""
+    pairs = [(path, chunks) for path, chunks in pairs if path is not None]
+    with atomic_outputs([path for path, _ in pairs]) as writes:
+        for write, (_, chunks) in zip(writes, pairs):
+            for chunk in chunks:
+                write(chunk)

@@ -274,3 +274,30 @@ def test_a_byte_that_is_not_utf8_is_shown_as_its_byte(tmp_path):
     assert r.exit_code == 1
     assert "b.nc:3: unexpected character '\\xff' in 'X1\\xff'" in r.output
     assert "udc" not in r.output and not (tmp_path / "o.nc").exists()
+
+
+def _rotary_program():
+    lines = ["%", "G21 G90 G94", "G0 X0 Y0 Z5 A0"]
+    for i in range(1, 120):
+        t = 0.02 * i
+        lines.append(f"G1 X{10 * np.cos(t):.3f} Y{10 * np.sin(t):.3f} Z1.000 A{2.0 * i:.3f} F900")
+    return "\n".join(lines + ["M30", "%"]) + "\n"
+
+
+@pytest.mark.parametrize("kind", ["stream", "rotary", "fallback", "whole"])
+def test_unwritable_report_writes_nothing(tmp_path, helix_program, kind):
+    """A --report that cannot be written fails before any output is renamed: fitted in place,
+    the input stays as it was (exit 1 means nothing written), and no temporary file is left."""
+    src = tmp_path / "in.nc"
+    src.write_text(_rotary_program() if kind == "rotary" else helix_program)
+    before = src.read_bytes()
+    extra = {"fallback": ["--fallback-copy"], "whole": ["--format", "dxf", "-o", str(tmp_path / "o.dxf")]}
+    args = ["fit", str(src), "-o", str(src), "-q", "--report", str(tmp_path / "no" / "r.json")]
+    r = run(args + extra.get(kind, []))
+    assert r.exit_code == 1 and "cannot write" in r.output, r.output
+    assert src.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.nc"]
+    # with a writable report the same command writes both
+    r = run(args[:-1] + [str(tmp_path / "r.json")] + extra.get(kind, []))
+    assert r.exit_code == 0, r.output
+    assert json.loads((tmp_path / "r.json").read_text())["input_lines"] > 0
