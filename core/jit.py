@@ -62,7 +62,8 @@ class _Lazy:
         self.__module__ = f.__module__
 
     def __call__(self, *args):
-        build()
+        if self.compiled is None:
+            build()
         return self.compiled(*args)
 
 
@@ -75,31 +76,33 @@ def register(module_name: str) -> None:
 
 
 def build() -> None:
-    """Compile (or load from numba's cache) every kernel and put the dispatchers in place of
-    the placeholders, in every registered module."""
+    """Compile (or load from numba's cache) every kernel not built yet and put the dispatchers
+    in place of the placeholders, in every registered module. A module imported after the
+    first build (``gcode.run_scan`` is imported by the first streamed read, which may come
+    after a fit) gets its kernels at their first call."""
     global ENABLED, _BUILT
-    if _BUILT:
-        return
-    _BUILT = True
     spaces = [vars(sys.modules[name]) for name in _MODULES if name in sys.modules]
     lazy = {}
     for g in spaces:
         for v in g.values():
-            if isinstance(v, _Lazy):
+            if isinstance(v, _Lazy) and v.compiled is None:
                 lazy[id(v)] = v
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - find_spec saw it, the import failed
-        ENABLED = False
-        for g in spaces:
-            if "ENABLED" in g:
-                g["ENABLED"] = False
-        for v in lazy.values():
-            v.compiled = v.py_func
-    else:
-        for v in lazy.values():
-            v.compiled = numba.njit(cache=True, nogil=True, error_model="numpy",
-                                    inline="always" if v.__name__ in _INLINE else "never")(v.py_func)
+    if lazy:
+        try:
+            import numba
+        except ImportError:  # pragma: no cover - find_spec saw it, the import failed
+            ENABLED = False
+            for g in spaces:
+                if "ENABLED" in g:
+                    g["ENABLED"] = False
+            for v in lazy.values():
+                v.compiled = v.py_func
+        else:
+            for v in lazy.values():
+                v.compiled = numba.njit(cache=True, nogil=True, error_model="numpy",
+                                        inline="always" if v.__name__ in _INLINE
+                                        else "never")(v.py_func)
+    _BUILT = True
     for g in spaces:
         for name, v in list(g.items()):
             if isinstance(v, _Lazy):

@@ -185,3 +185,29 @@ def test_windows_of_a_chain_without_corners(tmp_path):
     assert rep["chains"] == 1 and rep["points_in"] == 1201
     assert "corner" not in joins and rep["nurbs_curves"] >= 4      # a curve per window
     assert outs[0] == outs[1]
+
+
+def test_a_kernel_module_imported_after_the_build_is_compiled(tmp_path, monkeypatch):
+    """jit.build() compiles placeholders made after the first build too (gcode.run_scan is
+    imported by the first streamed read, which may come after a fit: its first call found no
+    compiled kernel, a TypeError)."""
+    import importlib
+    import sys
+
+    import numpy as np
+    import pytest
+
+    from nurbspost.core import jit
+
+    if not jit.AVAILABLE:
+        pytest.skip("numba not installed")
+    jit.build()                                     # everything registered so far
+    (tmp_path / "nurbspost_late_kernels.py").write_text(
+        "from nurbspost.core.jit import jit\n\n\n@jit\ndef twice(x):\n    return 2.0 * x\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    mod = importlib.import_module("nurbspost_late_kernels")
+    try:
+        assert mod.twice(np.float64(1.5)) == 3.0
+        assert type(mod.twice).__name__ == "CPUDispatcher"    # compiled, put in place
+    finally:
+        del sys.modules[mod.__name__]
