@@ -55,6 +55,19 @@ and on faceted programs (camotics flower_mold, regions of at most 38 points, a h
 :func:`.vertices.noise_offset` from the facets) the second fit cost 37 % more CPU for the same
 bytes."""
 
+INTERPOLANT_FIRST = 40
+"""Regions of at most this many points are first tried as the cubic interpolating spline
+through every point (the fitter's last resort, :func:`.fit_problem._fallback`, here without
+the curvature guard); one that breaks a promise (points, bow guard, contour band) stays G01
+without the median refinement. The refinement's curves approach that interpolant as it splits intervals
+down to single segments, so where the interpolant cannot hold the band nothing it reaches
+did either: measured on the corpus, qa's s3/s4/s5 programs, bench_fit's rasters and
+compare_methods' paths, 564 short regions had a failing interpolant and one of them was
+fitted otherwise (a 10-point region of camotics flower_mold, 9 control points, G01 all the
+same: 13 lines for 9); camotics flower_mold's 563 faceted regions of 10-38 points cost 3581
+refits, 24 % of all refits of the qa set. A short region whose interpolant holds pays one
+interpolation more (29 of them)."""
+
 __all__ = ["DEGREE", "CONTOUR_ALLOWANCE", "Quantizer", "FitPiece", "ChainFit", "fit_region",
            "fit_chain", "join_curves", "joinable", "g06_2_line_cost", "sharpest_of_runs",
            "wide_three_point_radius"]
@@ -144,7 +157,7 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
             radii[id(q)] = (q, three_point_radius(q))  # q kept: its id stays its own
         return radii[id(q)][1]
 
-    def problem(targets, interpolate, features):
+    def problem(targets, interpolate, features, curvature=True):
         u = chord_parameters(targets, features if method == "paper" else None, exponent)
         if quantizer:  # a domain end that the knot rounding keeps
             u = u * (max(quantizer.knots(u[-1]), 10.0 ** -quantizer.knot_decimals) / u[-1])
@@ -153,7 +166,7 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
             speed = np.linalg.norm(targets[1] - targets[0]) / (u[1] - u[0])
             start_tangent = np.asarray(start_direction, dtype=float) * speed
         kappa_allow = np.inf
-        if curvature_factor and m >= 3:
+        if curvature and curvature_factor and m >= 3:
             inv_r = 1.0 / radius_of(targets)[1:-1]
             kappa_allow = curvature_factor * max(float(inv_r.max()), 1e-3)
         return _RegionProblem(pts, targets, u, tol, quantizer, interpolate, start_tangent,
@@ -233,6 +246,13 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
                 break
         return res, prob, written, iters
 
+    if method == "paper" and m <= INTERPOLANT_FIRST:
+        # judged without the curvature guard: the refinement's curves only approach the
+        # interpolant, and may turn less sharply than it does
+        if _fallback(problem(pts, none, np.array([0, m - 1]), curvature=False)) is None:
+            stats.update(fit_us=1e6 * (time.perf_counter() - t0), kept_g01=True,
+                         interpolant_fails=True)
+            return FitPiece(0, m - 1, None, 0.0, stats=stats)
     if method == "paper":
         attempts, st = paper_attempts(0.0)
         st = {**stats, **st}

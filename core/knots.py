@@ -208,15 +208,27 @@ def _between_reference_of(prob: _RegionProblem):
 
 
 def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16,
-                 singles: int = 3, keep: float = PRUNE_KEEP):
+                 singles: int = 3, keep: float = PRUNE_KEEP, resume: bool = True):
     """Knot removal after the fit (in the spirit of The NURBS Book A5.8, by refitting):
     remove the least significant interior knots (:func:`knot_significance`) in batches,
     refitting the least squares on the remaining knots, and keep a removal only when the refit
     still keeps every promise (points within ``tol``, the bow and curvature guards, the
-    contour band). A batch that fails is halved; a round ends with the first batch that
-    passes; when not even the least significant knot can go, the next ``singles`` are tried
-    alone, and the removal ends when none can (at most ``max_rounds`` rounds of at most
-    ``log2`` of the knot count + ``singles`` refits each). A removal must keep the points
+    contour band). The first round's batch is a quarter of the knots; a batch that fails is
+    halved; a round ends with the first batch that passes; when not even the least
+    significant knot can go, the next ``singles`` are tried alone, and the removal ends when
+    none can (at most ``max_rounds`` rounds of at most ``log2`` of the knot count +
+    ``singles`` refits each).
+
+    A round after the first starts at the last batch that was removed (``resume``; at most a
+    quarter of the knots; a knot removed alone does not count), not at a quarter again: once a removal has shrunk to a few knots,
+    the larger batches of the next round nearly always fail (84 % of the quarter batches
+    failed on bench_fit's 2x10^4-line raster, 80 % of the halved ones), each for a refit.
+    Measured with the crease rule of :func:`refine_by_median`: knot-removal refits
+    2x10^4-line raster 1314 -> 1115, 10^5-line raster 6339 -> 5172, qa's big1e5 3422 -> 2805;
+    control points 1774 -> 1778, 9132 -> 9177 (+0.5 %), compare_methods' golden and
+    synthetic paths the same, qa's programs -12 in all (dome_spiral +3 of 180, the eleven
+    styles of one pocket -1 each). ``resume=False``: every round starts at a quarter (the
+    rule before). A removal must keep the points
     within ``keep * tol`` (default :data:`PRUNE_KEEP`) and, since the points are the design's
     samples and a curve that spends the whole tolerance on them can leave the design by more
     than ``tol`` between them, the curve within ``tol`` of the points' interpolating spline
@@ -226,6 +238,7 @@ def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16
     keep_tol = keep * prob.tol
     between = _between_reference(prob)
     failed = set()  # knot vectors refitted and rejected: a later round often proposes one again
+    last = None  # the last batch removed
     for _ in range(max_rounds):
         t, sig = knot_significance(current)
         if t.size == 0:
@@ -251,11 +264,13 @@ def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16
             return ok
 
         batch = max(1, t.size // 4)
+        if resume and last is not None:
+            batch = min(batch, last)
         accepted = False
         while batch >= 1 and not accepted:
             ok = attempt(order[:batch])
             if ok is not None:
-                current, removed, accepted = ok, removed + batch, True
+                current, removed, accepted, last = ok, removed + batch, True, batch
             batch //= 2
         # the least significant knot is not removable: try the next few on their own
         for j in order[1:1 + singles] if not accepted else ():
@@ -273,6 +288,14 @@ REDISTRIBUTE_TRIES = 3
 REDISTRIBUTE_ITERATE = 2.0
 """An equidistribution is re-estimated from a failed trial (:func:`redistribute_knots`) only
 when that trial stayed within this many times the between allowance of the reference."""
+REDISTRIBUTE_MIN_KNOTS = 3
+"""Redistribution starts from this many interior knots or more (:func:`redistribute_knots`):
+from two to one (and one to none) it is the refinement's and knot removal's own question
+again: the refinement failed at the median's one knot, removal at each of the two subsets.
+Measured (bench_fit's rasters, compare_methods' paths, the corpus, qa's programs): 277 such
+trials (68 from one knot, 209 from two) won twice, one control point on each raster;
+the 10^5-line raster's 187 94-point ridge regions (two interior knots) take 5 refits instead
+of 10."""
 REDISTRIBUTE_TV = 1.2
 """A redistributed curve's total curvature variation may exceed that of the curve knot removal
 left by at most this factor (the paper's aim is a smooth curvature, not only few knots)."""
@@ -406,7 +429,8 @@ def anchored(knots: np.ndarray, anchors) -> np.ndarray:
 
 def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
                        keep: float = PRUNE_KEEP, tries: int = REDISTRIBUTE_TRIES,
-                       tv_factor: float = REDISTRIBUTE_TV):
+                       tv_factor: float = REDISTRIBUTE_TV,
+                       min_knots: int = REDISTRIBUTE_MIN_KNOTS):
     """After :func:`remove_knots`: fewer knots by *moving* them. Knot removal only deletes
     knots where the fit put them (feature points, medians of violating intervals); once no
     single one can go, the curve may still hold with one knot fewer placed elsewhere. The
@@ -440,7 +464,9 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
     ``2 tries + len(CURVATURE_POWERS)`` refits per count tried, each a least-squares solve and
     the checks of :func:`_passes` (the curvature placements only at the last count, where the
     others failed); both placements start from the same first estimate (computed once), and
-    the curvature shape of ``written`` is computed only once a trial needs it.
+    the curvature shape of ``written`` is computed only once a trial needs it. A curve of
+    fewer than ``min_knots`` interior knots (:data:`REDISTRIBUTE_MIN_KNOTS`) is returned as
+    it is.
     Returns ``(curve, knots_removed)``."""
     between = _between_reference(prob)
     shape0 = []  # curvature_shape(written), computed when a trial first needs it
@@ -450,7 +476,7 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
     while True:
         a, b = current.domain
         k = int(np.unique(current.knots[(current.knots > a) & (current.knots < b)]).size)
-        if k == 0:
+        if k < max(1, min_knots):
             break
         won = None
 
