@@ -37,6 +37,7 @@ import re
 import numpy as np
 
 from . import interpreter as _interp
+from . import run_scan
 from .elements import _line
 from .model import Block, ModalState
 
@@ -211,8 +212,6 @@ def _candidates(chunk: str, data: bytes, finditer):
     ``parsed``: the run's lines and words already read (:func:`_parsed`), or None (then
     :func:`_run` reads them): from the compiled scan (:mod:`.run_scan`) where it is used,
     else from :data:`PLAIN_RUN`'s matches."""
-    from . import run_scan
-
     got = None
     if len(data) == len(chunk) and run_scan.usable(len(data)):
         got = run_scan.scan(data)        # character offsets = byte offsets (checked)

@@ -191,3 +191,18 @@ def test_the_same_items_on_the_corpus(monkeypatch):
         _same_items(a, b)
         total += sum(len(x) for x in a if type(x) is MoveRun)
     assert total > 10000
+
+
+def test_a_kernel_defined_after_the_build_is_compiled(tmp_path, monkeypatch):
+    """A kernel module imported after the first build (gcode.run_scan is imported by the
+    reader, possibly after a fit built the others) still gets its dispatchers."""
+    import importlib
+
+    _jit.build()
+    (tmp_path / "late_kernels_mod.py").write_text(
+        "from nurbspost.core.jit import jit\n\n@jit\ndef late(x):\n    return x + 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    mod = importlib.import_module("late_kernels_mod")
+    assert type(mod.late).__name__ == "_Lazy"
+    assert mod.late(2) == 3
+    assert type(mod.late).__name__ != "_Lazy"       # the module now holds the dispatcher
