@@ -40,7 +40,10 @@ from __future__ import annotations
 
 from ..core.distance import chord_foot_points, curve_polyline_deviation, piece_band_bound
 from ..core.errors import FitCheckError, InputError
-from ..gcode.reader import read_program
+from ..gcode.curve_runs import CurveRun
+from ..gcode.flow import jump_targets
+from ..gcode.reader import read_items, read_program
+from ..gcode.runs import MoveRun
 from ..gcode.verify import CURVE_MOTIONS, RESOLUTION_MM
 
 BAND_SAGITTA_MM = 1e-4
@@ -91,13 +94,27 @@ def read_back(lines, first_block, state, filename, fmt: str = "g06.2"):
     """``(curves, passed, blocks)`` of a window's output ``lines`` read by the project's reader
     after a prefix that starts it where the window starts (units, distance mode, position):
     the curve elements (G06.2: its curves; other dialects: none, they are swept), the texts of
-    the other blocks, and the read-back blocks."""
+    the other blocks, and the read-back blocks (G06.2: the reader's items, Blocks and the
+    runs of :func:`~nurbspost.gcode.reader.read_items` ``(curves=True)``: each curve's body and
+    each run of G01 lines read at once, the same curves and lines as the line path's)."""
     # a file of classic Mac lines (\r only) is split after \r only if no \n is in the text
     nl = "\r" if lines and lines[0][-1:] == "\r" else "\n"
-    out = read_window(prefix(first_block, state, nl), lines, filename)
     if fmt == "g06.2":
-        return ([b.element for b in out if b.motion == "G6.2" and b.element is not None],
-                [b.text for b in out if b.motion != "G6.2"], out)
+        out = read_window_items(prefix(first_block, state, nl), lines, filename)
+        curves, passed = [], []
+        for b in out:
+            t = type(b)
+            if t is CurveRun:
+                curves.append(b.curve)
+            elif t is MoveRun:
+                passed.extend(b.texts)
+            elif b.motion == "G6.2":
+                if b.element is not None:
+                    curves.append(b.element)
+            else:
+                passed.append(b.text)
+        return curves, passed, out
+    out = read_window(prefix(first_block, state, nl), lines, filename)
     return [], [b.text for b in out if b.motion not in CURVE_MOTIONS], out
 
 
@@ -120,6 +137,20 @@ def read_window(prefix_lines, lines, filename) -> list:
         raise FitCheckError(f"{filename}: self-check could not read the output back ({exc}); "
                             "nothing written") from exc
     return prog.blocks[len(prefix_lines):]
+
+
+def read_window_items(prefix_lines, lines, filename) -> list:
+    """:func:`read_window` as the reader's items (Blocks, :class:`~nurbspost.gcode.runs.MoveRun`,
+    :class:`~nurbspost.gcode.curve_runs.CurveRun`): the same program, read with
+    ``read_items(.., curves=True)``."""
+    text = "".join(prefix_lines + lines)
+    try:
+        items = list(read_items([text], "<fitted output>", jump_targets(text), curves=True))
+    except InputError as exc:
+        raise FitCheckError(f"{filename}: self-check could not read the output back ({exc}); "
+                            "nothing written") from exc
+    n = len(prefix_lines)
+    return [b for b in items if b.index >= n]
 
 
 def check_kept(blocks, fit, passed, nl, filename) -> None:
