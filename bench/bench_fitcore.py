@@ -149,8 +149,13 @@ def main(argv=None):
         for (prob, w), uf in zip(cands, feet):
             segment_band_bounds(w, prob.points, uf)
 
+    # the contour check as the fitter calls it: on candidates whose points and guards pass
+    judged = [(prob, w, uf) for (prob, w), uf in zip(cands, feet)
+              if prob.foot_points(w)[0].max(initial=0.0) <= prob.tol
+              and prob.guards(w, uf).max(initial=-1.0) <= 0.0]
+
     def contour():
-        for (prob, w), uf in zip(cands, feet):
+        for prob, w, uf in judged:
             prob.contour_violations(w, uf)
 
     regions = list({id(prob): prob for prob, _ in met}.values())
@@ -174,7 +179,7 @@ def main(argv=None):
     for label, f, count in (("refit + writer's rounding", refits, len(met)),
                             ("foot points", foot, len(cands)), ("guards", guards, len(cands)),
                             ("band bound", band, len(cands)),
-                            ("contour check (band verdict)", contour, len(cands)),
+                            ("contour check of a passing candidate", contour, len(judged)),
                             ("three-point radius of a region", radius, len(regions)),
                             ("curvature (20 per span)", curvature, len(samples))):
         row = []
