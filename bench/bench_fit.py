@@ -8,7 +8,7 @@ bare Python regex tokenisation of the same file measured in the same run (``re.f
 words of every line); the ratios to it are printed.
 
     python bench/bench_fit.py FILES... [--tol 0.005] [--verify] [--jobs N] [--format bspline]
-    python bench/bench_fit.py --scale 1e5 1e6 [--dir /tmp] [--verify]   # makes the raster
+    python bench/bench_fit.py --scale 1e5 1e6 [--dir /tmp] [--verify] [--pass-points N]
     python bench/bench_fit.py --verify-only ORIGINAL FITTED [--global]   # verify a pair
 
 ``--format`` picks the output dialect (``g06.2``, ``g5``, ``g5.2``, ``bspline``: all streamed;
@@ -224,6 +224,9 @@ def main(argv=None) -> int:
     ap.add_argument("files", nargs="*", type=Path)
     ap.add_argument("--scale", nargs="+", type=float, default=None, metavar="N",
                     help="make N-line rasters (e.g. 1e5 1e6 1e7) and benchmark them")
+    ap.add_argument("--pass-points", type=int, default=2000,
+                    help="points per pass of the --scale raster (issue 9 measured 100000: "
+                    "passes longer than a window, fitted window by window)")
     ap.add_argument("--dir", type=Path, default=Path("/tmp"), help="where rasters and outputs go")
     ap.add_argument("--keep", action="store_true", help="keep the raster files")
     ap.add_argument("--tol", type=float, default=0.005)
@@ -246,7 +249,8 @@ def main(argv=None) -> int:
     for f in args.files:
         report(bench_file(f, options, args.verify, args.dir, args.jobs))
     for n in args.scale or ():
-        path = raster(args.dir / f"raster_{int(n)}.nc", int(n))
+        name = f"raster_{int(n)}" + ("" if args.pass_points == 2000 else f"_p{args.pass_points}")
+        path = raster(args.dir / f"{name}.nc", int(n), pass_points=args.pass_points)
         try:
             report(bench_file(path, options, args.verify, args.dir, args.jobs))
         finally:
