@@ -120,17 +120,48 @@ def _has_rotary(b) -> bool:
     return _ROTARY_WORD.search(_code(b.text)) is not None
 
 
+def rotary_statements(blocks, stated=frozenset()) -> tuple[list, frozenset]:
+    """``(first, stated)``: for each block whether it is the first to state a rotary axis
+    absolutely (in G90), ``stated`` the axes stated before ``blocks`` (a segment of a longer
+    program, :mod:`nurbspost.pipeline.rotary_stream`) and then after them. The reader starts
+    every axis at an assumed 0; for a rotary axis nothing like the first point of a chain
+    marks that assumption, so the block that first states it (``A0.`` from wherever the machine
+    is) is no chain block: it stays as written, and a chain may start after it."""
+    stated = set(stated)
+    first = [False] * len(blocks)
+    if len(stated) == 3:
+        return first, frozenset(stated)
+    for k, b in enumerate(blocks):
+        t = b.text
+        if not ("A" in t or "B" in t or "C" in t or "a" in t or "b" in t or "c" in t):
+            continue
+        if b.state.distance != "G90":
+            continue
+        new = {m.group()[0].upper() for m in _ROTARY_WORD.finditer(_code(t))} - stated
+        if new:
+            first[k] = True
+            stated |= new
+            if len(stated) == 3:
+                break
+    return first, frozenset(stated)
+
+
 def find_tool_chains(program, *, five_axis_nurbs: bool = False, g93_to_g94: bool = False,
                      min_points: int = 4) -> list[ToolChain]:
-    """Every tool chain of ``program`` with its decision (see the module docstring)."""
+    """Every tool chain of ``program`` with its decision (see the module docstring). The
+    block that first states a rotary axis is never part of one (:func:`rotary_statements`;
+    ``program.rotary_stated``: the axes stated before its first block, for a part of a
+    program)."""
     blocks = program.blocks
     n = len(blocks)
     out = []
+    first_statement, _ = rotary_statements(blocks, getattr(program, "rotary_stated", ()))
     i = 0
     while i < n:
         b = blocks[i]
         g93_xyz = g93_to_g94 and b.state.feed_mode == "G93"
-        if not (_eligible(b) and (_has_rotary(b) or b.fittable or g93_xyz)):
+        if first_statement[i] or not (_eligible(b) and (_has_rotary(b) or b.fittable
+                                                        or g93_xyz)):
             i += 1
             continue
         mode = b.state.feed_mode
@@ -138,7 +169,7 @@ def find_tool_chains(program, *, five_axis_nurbs: bool = False, g93_to_g94: bool
         j = i + 1
         while j < n:
             bj = blocks[j]
-            if not (_eligible(bj) and bj.state.feed_mode == mode):
+            if first_statement[j] or not (_eligible(bj) and bj.state.feed_mode == mode):
                 break
             if mode == "G94" and bj.state.feed != feed:
                 break

@@ -18,7 +18,8 @@ Cut rule
     it), and the search of a dialect's context line for the move into a chain
     (``output_lines``) stops at that moving block, as it does in the whole program. The
     segment is told what the whole program would know there: its start position object (the
-    reader's assumed origin, ``find_chains``), the program's line end and the path-control
+    reader's assumed origin, ``find_chains``), the rotary axes stated before it
+    (``gcode.rotary.rotary_statements``), the program's line end and the path-control
     statement in force (dialects). Hence the output is the same bytes as the whole-program
     path's whenever the checks pass in both (tested on generated programs and the corpus).
 
@@ -52,7 +53,7 @@ from ..gcode.model import Program
 from ..gcode.program import (_last_path_statement, chain_lines, coordinate_decimals,
                              inside_curve, output_lines)
 from ..gcode.reader import read_program
-from ..gcode.rotary import _eligible
+from ..gcode.rotary import _eligible, rotary_statements
 from ..gcode.verify import verify_programs
 from .options import FitOptions
 from .stream import KNOT_DECIMALS, NeedsWholeProgram, _states_vector
@@ -143,12 +144,14 @@ def fit_rotary_blocks(blocks, filename: str, options: FitOptions, write, *, on_p
     segment = SEGMENT if segment is None else segment
     acc = _Report([] if regions is None else regions)
     writer = writer_for(options.format, options.tol)
-    st = SimpleNamespace(nl=None, stated=None, origin=None, offset=0, fits=[])
+    st = SimpleNamespace(nl=None, stated=None, origin=None, offset=0, fits=[],
+                         rotary_stated=frozenset())
     progress = on_progress
 
     def flush(buf):
         seg = Program(filename, buf, "G21")
         seg.origin = st.origin
+        seg.rotary_stated = st.rotary_stated      # rotary axes stated in earlier segments
         if st.nl is None and any(b.text[-1:] in "\r\n" for b in buf):
             from ..gcode.program import newline_of
 
@@ -178,6 +181,7 @@ def fit_rotary_blocks(blocks, filename: str, options: FitOptions, write, *, on_p
             st.fits += [(replace(c, first=c.first + st.offset, last=c.last + st.offset), f)
                         for c, f in out]
         st.offset += len(buf)
+        st.rotary_stated = rotary_statements(buf, st.rotary_stated)[1]
         ph.enter("read")
 
     buf: list = []

@@ -174,3 +174,39 @@ def test_corpus_impeller_streamed_equals_whole():
     assert "".join(out) == whole.text
     assert rep["tool_chains"] == whole.report["tool_chains"]
     assert rep["max_deviation_mm"] == whole.report["max_deviation_mm"]
+
+
+def _first_statement_program(letter: str, at: int) -> str:
+    """Three passes of 120 G1 moves after a 3-axis start (no rotary word); the rotary axis
+    ``letter`` is first written, as 0, on move ``at`` of the first pass and on every move
+    after it (qa s6-2)."""
+    lines = ["G21 G90 G94"]
+    k = 0
+    for p in range(3):
+        lines += ["G0 Z1.", f"G0 X0. Y{p}.", "G1 Z-0.5 F300"]
+        for i in range(1, 121):
+            k += 1
+            x = 0.05 * i
+            word = f" {letter}0." if k >= at else ""
+            lines.append(f"G1 X{x:.3f} Y{p + 0.5 * math.sin(x / 2):.3f}{word}"
+                         + (" F1500" if i == 1 else ""))
+    return "\n".join(lines + ["M30"]) + "\n"
+
+
+@pytest.mark.parametrize("letter, at", [("A", 1), ("C", 60)])
+def test_the_first_statement_of_a_rotary_axis_is_kept(letter, at):
+    """The reader starts a rotary axis at an assumed 0: the block that first states it
+    (``A0.`` from wherever the machine is) stays as written (the fit once dropped it: the axis
+    looked constant, the curves wrote no rotary word), in the whole path and in segments (the
+    later passes' first blocks are chain blocks: the axis is stated by then)."""
+    text = _first_statement_program(letter, at)
+    prog = read_program(text, "r.nc")
+    opts = FitOptions(tol=0.005)
+    whole = fit_program_whole(prog, opts)
+    first = text.splitlines()[3 + at]
+    assert f"{letter}0." in first and first + "\n" in whole.text.splitlines(keepends=True)
+    assert whole.report["nurbs_curves"] >= 3 and len(whole.text.splitlines()) < 120
+    out = []
+    fit_rotary_blocks(iter(prog.blocks), "r.nc", opts, out.append, segment=20,
+                      units=lambda: prog.units)
+    assert "".join(out) == whole.text       # the stated axes carried from segment to segment
