@@ -450,11 +450,16 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
                               contour_tol)
 
     wait_b = beside(part_b) if beside is not None else None    # (b) from the anchors on
-    ia, ib = anchors(original, fitted)
-    so, sf = original.cum_length, fitted.cum_length
-    io = np.flatnonzero(original.node)
-    pts = original.verts[io]
-    d_a, n_glob = point_deviation(pts, so[io], fitted, so, sf, ia, ib, tol)
+    try:
+        ia, ib = anchors(original, fitted)
+        so, sf = original.cum_length, fitted.cum_length
+        io = np.flatnonzero(original.node)
+        pts = original.verts[io]
+        d_a, n_glob = point_deviation(pts, so[io], fitted, so, sf, ia, ib, tol)
+    except BaseException:
+        if wait_b is not None and hasattr(wait_b, "cancel"):
+            wait_b.cancel()           # nobody will wait for (b)
+        raise
     d_b, n_chords = wait_b() if wait_b is not None else path_deviation(
         fitted, original, sf, so, ib, ia, contour_tol)
     return SweepResult(len(pts), float(d_a.max(initial=0.0)), d_b, n_glob, n_chords,

@@ -27,9 +27,14 @@ def can_fork() -> bool:
 
 def beside(fn):
     """Start ``fn()`` in a forked child; returns ``wait()``: its result (see the module
-    text)."""
+    text). ``wait.cancel()`` stops the child instead (a caller leaving on an exception of
+    its own)."""
     if not can_fork():
-        return fn
+        def wait():
+            return fn()
+
+        wait.cancel = lambda: None
+        return wait
     r, w = os.pipe()
     pid = os.fork()
     if pid == 0:                      # the child: never returns into the caller's code
@@ -69,4 +74,17 @@ def beside(fn):
             raise value
         return value
 
+    def cancel():
+        """Stop the child (the caller will not wait for it: an exception of its own)."""
+        if done:
+            return
+        done.append(True)
+        try:
+            os.kill(pid, 9)
+        except OSError:
+            pass
+        os.close(r)
+        os.waitpid(pid, 0)
+
+    wait.cancel = cancel
     return wait

@@ -44,6 +44,9 @@ def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contou
                                   keep_texts=True), None
         except Exception as exc:      # raised after the original's errors, if any
             sf, error = None, exc
+        except BaseException:         # KeyboardInterrupt, SystemExit: the child goes too
+            wait_o.cancel()
+            raise
         so = wait_o()
     if so.rotary:
         o_text, f_text = whole()

@@ -151,3 +151,15 @@ def test_beside_falls_back_to_the_call_here():
 
     assert _beside.beside(dies_there)() == "here"
     assert _beside.beside(unpicklable)() == "here too"
+
+
+def test_cancel_stops_the_child():
+    import time
+
+    wait = _beside.beside(lambda: time.sleep(30) or "late")
+    t = time.perf_counter()
+    wait.cancel()
+    assert time.perf_counter() - t < 5
+    wait.cancel()                     # twice: nothing
+    with pytest.raises(RuntimeError):
+        wait()
