@@ -221,7 +221,8 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
                 tried.append((targets, interpolate, features))
             prob = problem(targets, interpolate, features)
             if method == "paper":
-                res = refine_by_median(prob, features)
+                res = refine_by_median(prob, features,
+                                       radius=radius_of(pts) if m >= 7 else None)
                 if res is not None:
                     written, _, f_used, iters = res
                     st.update(feature_points=int(len(features)),

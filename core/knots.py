@@ -27,7 +27,7 @@ SPILL_RATIO = 2.0
 times its own is not split in that round (:func:`refine_by_median`)."""
 
 
-def crease_points(points) -> np.ndarray:
+def crease_points(points, radius=None) -> np.ndarray:
     """Boolean mask of the creases among ``points``: points whose three-point curvature exceeds
     :data:`CREASE_CURVATURE` times the median over the region and :data:`CREASE_CONTRAST` times
     the larger of the curvatures three points before and after them. A crease is a turn below
@@ -35,7 +35,8 @@ def crease_points(points) -> np.ndarray:
     degree turn at 0.05 mm steps, 15 /mm against a median of 0.27 /mm); the three-point circle
     sees it at the vertex and at most one neighbour. A fillet or a tight bend sampled by
     several points is curved at its neighbours too, and the rounding noise of densely sampled
-    points lifts the median with it, so neither counts.
+    points lifts the median with it, so neither counts. ``radius``: the points'
+    :func:`~nurbspost.core.smoothing.three_point_radius`, when the caller has it.
 
     Examples
     --------
@@ -53,7 +54,7 @@ def crease_points(points) -> np.ndarray:
     out = np.zeros(m, dtype=bool)
     if m < 7:
         return out
-    r = three_point_radius(p)
+    r = three_point_radius(p) if radius is None else np.asarray(radius, dtype=float)
     kap = np.zeros(m)
     np.divide(1.0, r, out=kap, where=np.isfinite(r) & (r > 0))
     near = np.maximum(np.r_[kap[3:], np.zeros(3)], np.r_[np.zeros(3), kap[:-3]])
@@ -62,7 +63,7 @@ def crease_points(points) -> np.ndarray:
 
 
 def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
-                     spill_ratio: float | None = SPILL_RATIO):
+                     spill_ratio: float | None = SPILL_RATIO, radius=None):
     """Fit with knots at ``u[features]``, then add the median cutter point of every feature
     interval that holds a violation (a point farther than ``tol`` from the written curve, a
     chord the curve bows away from by more than ``tol`` plus the chord's sagitta, or a span
@@ -93,8 +94,9 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
     30 -> 37 control points); with a curvature threshold alone qa's filleted pockets did
     (49 -> 52: a fillet is not a crease).
 
-    Returns ``(written_curve, max_error, features, iterations)`` or ``None`` when no fit was
-    found.
+    ``radius``: the three-point radii of ``prob.points`` when the caller has them (for
+    :func:`crease_points`). Returns ``(written_curve, max_error, features, iterations)`` or
+    ``None`` when no fit was found.
     """
     f = np.unique(np.asarray(features, dtype=np.int64))
     m = len(prob.points)
@@ -123,7 +125,7 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
         interval = violating
         if spill_ratio is not None and guarded and violating.size > 1:
             if creases is None:
-                creases = np.concatenate([[0], np.cumsum(crease_points(prob.points))])
+                creases = np.concatenate([[0], np.cumsum(crease_points(prob.points, radius))])
             if creases[-1]:
                 excess = np.zeros(last + 1)
                 np.maximum.at(excess, right, dist[bad_pts] - prob.tol)

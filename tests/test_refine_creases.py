@@ -6,6 +6,7 @@ import numpy as np
 from nurbspost.core.fit_problem import Quantizer, _RegionProblem
 from nurbspost.core.knots import crease_points, redistribute_knots, refine_by_median, remove_knots
 from nurbspost.core.lsq import chord_parameters
+from nurbspost.core.smoothing import three_point_radius
 
 
 def _ridge_pass(n=284, y=0.0, step=0.05):
@@ -34,6 +35,8 @@ def test_crease_points_find_kinks_not_fillets_or_noise():
     assert len(ridges) >= 3
     assert np.abs(x[ridges][:, None] - want[None, :]).min(axis=1).max() <= 0.051
     assert all(np.abs(x[ridges] - w).min() <= 0.051 for w in want)
+    # the radii fit_region already has give the same mask
+    assert np.array_equal(crease_points(pts, radius=three_point_radius(pts)), crease_points(pts))
     # the same waves without the ridges (|sin| -> sin^2 is smooth): none
     smooth = pts.copy()
     smooth[:, 2] = np.round(2.0 * np.sin(x / 7.0) + 0.3 * np.sin(x / 2.3)
