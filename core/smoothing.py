@@ -84,8 +84,8 @@ def three_point_radius(points) -> np.ndarray:
     array([inf,  1., inf, inf])
     """
     p = _as_points(points)
-    if kernels.ENABLED and p.dtype == np.float64 and p.flags.c_contiguous:
-        out, first = kernels.three_point_radius(p)  # the same floats, one compiled pass
+    if kernels.ENABLED and p.dtype == np.float64:  # the same floats, one compiled pass
+        out, first = kernels.three_point_radius(np.ascontiguousarray(p))
         if first < 0:
             return out
     d = np.diff(p, axis=0)

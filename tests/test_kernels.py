@@ -378,6 +378,11 @@ def test_three_point_radius_kernel_is_the_numpy_code(numpy_path):
         got = three_point_radius(p)
         want = numpy_path(lambda: three_point_radius(p))
         assert np.array_equal(got, want), trial
+        if m > 6:  # every second point: a strided view, as fit.wide_three_point_radius takes
+            sub = p[trial % 2::2]
+            if not np.any(np.all(np.diff(sub, axis=0) == 0, axis=1)):
+                assert np.array_equal(three_point_radius(sub),
+                                      numpy_path(lambda: three_point_radius(sub))), trial
         checked += 1
         if trial % 7 == 0 and m > 3:
             q = p.copy()
