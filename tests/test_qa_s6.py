@@ -34,3 +34,37 @@ def test_an_unwritable_report_leaves_the_output_unwritten(tmp_path, fallback):
     r = CliRunner().invoke(cli, args)
     assert r.exit_code == 1 and not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["part.nc"]    # no temporary left behind
+
+
+def _rotary_program(first_at):
+    """A wave chain whose lines carry ``A0.`` from line ``first_at`` of the chain on; A is stated
+    nowhere before (the machine's A is whatever the last job left)."""
+    x = np.linspace(0, 20, 301)
+    lines = ["G21 G90 G94", "G0 X0. Y0. Z1.", "G1 Z-0.5 F300"]
+    for i, a in enumerate(x[1:]):
+        s = f"G1 X{a:.3f} Y{0.6 * np.sin(a / 1.1):.3f}"
+        lines.append(s + (" A0." if i >= first_at else "") + (" F1500" if i == 0 else ""))
+    return lines + ["G0 Z5.", "M30"]
+
+
+@pytest.mark.parametrize("fmt", ["g06.2", "bspline"])
+@pytest.mark.parametrize("first_at", [0, 120])
+def test_the_first_word_of_a_rotary_axis_is_not_dropped(tmp_path, fmt, first_at):
+    """06:28 qa FINDING s6-2: a rotary axis never stated before was taken as 0, so the chain
+    line that first states ``A0.`` was 'constant' and fitted away: the original turns A to 0
+    there (from wherever it was), the fitted program never commanded A. The block that first
+    states the axis must reach the output byte for byte, after the same kept lines."""
+    lines = _rotary_program(first_at)
+    src = tmp_path / "a.nc"
+    src.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "a.out"
+    r = CliRunner().invoke(cli, ["fit", str(src), "-o", str(out), "-q", "--format", fmt])
+    assert r.exit_code == 0, r.output
+    got = out.read_text().splitlines()
+    first = next(s for s in lines if "A0." in s)
+    assert first in got
+    # everything the output says before it moves A: the kept lines before, in order
+    before = got[:got.index(first)]
+    assert not any("A" in s.split("(")[0] for s in before)
+    assert [s for s in before if s in lines[:3]] == lines[:3]     # (writers add G64 / G01)
+    assert len(got) < len(lines)        # the rest of the chain is still fitted
