@@ -16,21 +16,30 @@ MAX_EXTRA_DECIMALS = 2
 
 def coordinate_decimals(program, chain) -> int:
     """Decimals for the chain's curve coordinates (:func:`coordinate_decimals_of` of the block
-    before the chain and its first nine blocks)."""
+    before the chain and all its blocks)."""
     lo = max(0, chain.first - 1)
-    hi = min(chain.last, chain.first + 8) + 1
-    return coordinate_decimals_of([b.text for b in program.blocks[lo:hi]],
+    return coordinate_decimals_of([b.text for b in program.blocks[lo:chain.last + 1]],
                                   program.blocks[chain.first].state.units)
+
+
+_MORE = {}
 
 
 def coordinate_decimals_of(texts, units: str) -> int:
     """Decimals for a chain's curve coordinates: the controller's (3 mm, 4 inch), or more
-    (up to two more) where the program itself writes more around the chain start (``texts``:
-    the block before the chain and its first nine blocks), so that the curve's first control
-    point is exactly the position the previous block reached (controls such as Mitsubishi's
-    reject a NURBS start that does not match it)."""
+    (up to two more) where the program itself writes more in the chain (``texts``: the block
+    before the chain and the chain's blocks, or a window of them), so that a curve's first
+    control point is exactly the position the block before it reached, at the chain's start
+    or after a block kept inside it (controls such as Mitsubishi's reject a NURBS start that
+    does not match it; Fanuc's alarm PS5117)."""
     _, dec = units_scale(units)
-    seen = [len(m) for t in texts for m in _COORD.findall(t)]
+    more = _MORE.get(dec)
+    if more is None:
+        more = _MORE[dec] = re.compile(r"[XYZxyz]\s*[+-]?\d*\.\d{%d}" % (dec + 1))
+    text = "\n".join(texts)
+    if more.search(text) is None:       # one scan; the rest only where more decimals occur
+        return dec
+    seen = [len(m) for m in _COORD.findall(text)]
     return min(max([dec] + seen), dec + MAX_EXTRA_DECIMALS)
 
 

@@ -146,6 +146,7 @@ class _Chain:
         first = run.blocks[0]
         texts = ([run.before.text] if run.before is not None else []) + [b.text for b in run.blocks[:9]]
         self.state = first.state
+        # the block before and the first ones; each window adds its own (_fit_window)
         self.decimals = coordinate_decimals_of(texts, first.state.units)
         self.quantizer = None       # set by the engine (depends on the output dialect)
         self.first_line = first.line_no
@@ -154,6 +155,7 @@ class _Chain:
         self.windowed = False
         self.seam_join = None       # join of the first piece of the next window
         self.all_points = []        # (points, fit) per window, kept only with keep_fits
+        self.before_text = None     # the text of the block before the pending window
 
 
 def _points(blocks) -> np.ndarray:
@@ -327,6 +329,8 @@ def _cut_window(chain: _Chain, options: FitOptions) -> _Chain:
     part = copy.copy(chain)
     part.blocks = blocks[:cut]
     chain.blocks = blocks[cut:]
+    if cut:
+        chain.before_text = blocks[cut - 1].text
     chain.seam_join, chain.windowed = seam, True
     return part
 
@@ -341,6 +345,13 @@ def _fit_window(chain: _Chain, final: bool, options: FitOptions, nl: str, write,
     blocks = chain.blocks
     points = _points(blocks)
     whole = final and not chain.windowed
+    texts = list(blocks.texts) if hasattr(blocks, "texts") else [b.text for b in blocks]
+    if chain.before_text is not None:   # a later window: the block that reaches its start
+        texts.append(chain.before_text)
+    decimals = max(chain.decimals, coordinate_decimals_of(texts, chain.state.units))
+    if decimals != chain.decimals:      # a block inside the chain writes more decimals
+        chain.decimals = decimals
+        chain.quantizer = chain_quantizer(chain.state.units, decimals, options.format)
     chord_tol = "auto" if whole else chain.chord_tol
     fit = fit_points(points, chain.state, chain.feed, chain.quantizer, options,
                      on_piece=progress if whole else None, chord_tol=chord_tol)

@@ -121,3 +121,45 @@ def test_windowed_chain_is_checked_and_whole_chain_unchanged():
     assert v.ok, v
     assert res.points_in == whole.report["points_in"] and res.nurbs_curves >= 3
     assert sum(1 for r in res.regions if r["join"] == "start") == 1    # seams are corners
+
+
+def test_a_curve_after_a_block_with_more_decimals_starts_where_it_ends():
+    """Decimals are taken from the whole chain (each window's blocks), not only its start: a
+    curve that starts after a block kept inside the chain, written with 6 decimals, starts at
+    that block's position to the cap of 2 more decimals (qa s6-3: it was rounded to 3, 0.4 um
+    off, a start a Fanuc rejects)."""
+    import re
+
+    from nurbspost.gcode.verify import verify_programs
+    from nurbspost.pipeline.fit import fit_program, fit_program_whole
+    from nurbspost.pipeline.options import FitOptions
+    from nurbspost.pipeline.stream import fit_blocks
+
+    lines = ["G21 G90 G94", "G0 X0. Y0. Z1.", "G1 Z0. F300"]
+    for i in range(1, 401):
+        x = 0.05 * i
+        z = 0.3 * np.sin(x / 3.0)
+        if i == 200:   # a corner (the path turns to Y), written with 6 decimals
+            lines.append(f"G1 X{x:.6f} Y0.400000 Z{z + 0.0004:.6f}")
+        elif i > 200:
+            lines.append(f"G1 X{x:.3f} Y{0.4 + 0.05 * (i - 200):.3f} Z{z:.3f}")
+        else:
+            lines.append(f"G1 X{x:.3f} Y0.000 Z{z:.3f}" + (" F2000" if i == 1 else ""))
+    text = "\n".join(lines + ["M30"]) + "\n"
+    prog = read_program(text, "d.nc")
+    opts = FitOptions(tol=0.005)
+    out = fit_program(prog, opts).text
+    assert out == fit_program_whole(read_program(text, "d.nc"), opts).text
+    windowed = []
+    fit_blocks(iter(read_program(text, "d.nc").blocks), "d.nc", opts, windowed.append, window=150)
+    for got in (out, "".join(windowed)):
+        assert verify_programs(prog, read_program(got, "o.nc"), 0.005).ok
+        out_lines = got.splitlines()
+        k = out_lines.index(lines[3 + 199])              # the 6-decimal block, kept
+        start = out_lines[k + 1]
+        assert start.startswith("G06.2"), start
+        words = dict(re.findall(r"([XYZ])([-0-9.]+)", start))
+        block = dict(re.findall(r"([XYZ])([-0-9.]+)", lines[3 + 199]))
+        for a in "XYZ":
+            if a in words:
+                assert abs(float(words[a]) - float(block[a])) <= 0.5e-5, (a, start)
