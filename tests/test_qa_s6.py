@@ -1,6 +1,8 @@
 """QA regression tests (session 6): bugs found by the independent checker (qa) and fixed by
 their owners. Each test checks the written bytes and exit codes itself."""
 
+import re
+
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -68,3 +70,45 @@ def test_the_first_word_of_a_rotary_axis_is_not_dropped(tmp_path, fmt, first_at)
     assert not any("A" in s.split("(")[0] for s in before)
     assert [s for s in before if s in lines[:3]] == lines[:3]     # (writers add G64 / G01)
     assert len(got) < len(lines)        # the rest of the chain is still fitted
+
+
+def _corner_program(decimals):
+    """Two 3-decimal passes joined at a corner whose block is written with ``decimals``."""
+    x = np.arange(0, 20.0001, 0.05)
+    z = 0.5 * np.sin(x / 5)
+    lines = ["G21 G90 G94", "G0 X0. Y0. Z1.", "G1 Z0. F300"]
+    lines += [f"G1 X{a:.3f} Y0.000 Z{c:.3f}" + (" F2000" if i == 0 else "")
+              for i, (a, c) in enumerate(zip(x[1:], z[1:]))]
+    lines += [f"G1 X{20:.{decimals}f} Y{0.4:.{decimals}f} Z{0.043415:.{decimals}f}"]
+    lines += [f"G1 X{a:.3f} Y0.400 Z{0.043415 + 0.3 * np.sin((20 - a) / 4):.3f}" for a in x[::-1][1:]]
+    return lines + ["G0 Z5.", "M30"]
+
+
+@pytest.mark.parametrize("decimals", [4, 5])
+def test_a_curve_after_a_corner_starts_at_the_position(tmp_path, decimals):
+    """07:05 qa FINDING s6-3: the writer takes the program's extra decimals at a chain's start
+    only; a curve after a corner inside the chain, whose block is written with more decimals,
+    started at the chain's 3 decimals ('G1 X20.0000 Y0.4000 Z0.0434' then 'G06.2 .. Z0.043'):
+    its first control point was not the position the block before reached."""
+    src = tmp_path / "c.nc"
+    src.write_text("\n".join(_corner_program(decimals)) + "\n")
+    out = tmp_path / "c.out"
+    r = CliRunner().invoke(cli, ["fit", str(src), "-o", str(out), "-q"])
+    assert r.exit_code == 0, r.output
+    pos, curves, in_curve = {}, 0, False
+    for line in out.read_text().splitlines():
+        words = dict((k, float(v)) for k, v in re.findall(r"([A-Z])([-+]?[\d.]+)", line))
+        if line.startswith("G06.2"):
+            curves += 1
+            start = {a: words.get(a, pos.get(a)) for a in "XYZ"}
+            assert start == {a: pos.get(a) for a in "XYZ"}, (line, pos)
+            in_curve = True
+        elif in_curve and line.startswith("K"):
+            pass
+        else:
+            in_curve = False
+            if re.match(r"G0?[01]\b", line) or line.startswith(("X", "Y", "Z")):
+                pos.update({a: words[a] for a in "XYZ" if a in words})
+            continue
+        pos.update({a: words[a] for a in "XYZ" if a in words})
+    assert curves >= 2
