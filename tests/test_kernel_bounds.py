@@ -8,9 +8,8 @@ import pytest
 pytest.importorskip("numba")
 
 from nurbspost.core import kernels  # noqa: E402
-from nurbspost.core.lsq import clamped_knots, lsq_spline  # noqa: E402
 
-from test_kernels import _problem  # noqa: E402
+from test_kernels import _random_candidate  # noqa: E402
 
 
 def test_bounded_guards_prove_only_what_sampling_confirms():
@@ -19,20 +18,15 @@ def test_bounded_guards_prove_only_what_sampling_confirms():
     allowance, and every segment whose samples exceed it gets exactly the sampled excess;
     allowances set just above the sampled bows leave some segments to sampling."""
     from nurbspost.core.distance import segment_distances
-    from nurbspost.core.lsq import SchoenbergWhitneyError
 
     rng = np.random.default_rng(5)
     proven_total = 0
     exceeded = 0
     for trial in range(30):
-        prob = _problem(rng, m=int(rng.integers(12, 120)), d=int(rng.integers(2, 4)))
-        a, b = prob.u[0], prob.u[-1]
-        nk = int(rng.integers(1, max(2, len(prob.u) // 6)))
-        t = clamped_knots(np.unique(np.round(np.sort(rng.uniform(a, b, nk)), 4)), a, b)
-        try:
-            written = prob.quantizer.curve(lsq_spline(prob.u, prob.targets, t, 3))
-        except SchoenbergWhitneyError:
+        got = _random_candidate(rng, 120, 6)
+        if got is None:
             continue
+        prob, written = got
         uf = prob.foot_points(written)[1]
         lo, h = uf[:-1], np.diff(uf)
         p = prob.points
@@ -57,19 +51,14 @@ def test_band_verdict_is_the_band_bounds_verdict():
     contour_tol, FAIL only where one is beyond it, a tolerance set exactly on the largest
     bound left to the bounds (NUMPY); all three occur, and candidates pass without samples."""
     from nurbspost.core.distance import BAND_SAGITTA, segment_band_bounds
-    from nurbspost.core.lsq import SchoenbergWhitneyError
 
     rng = np.random.default_rng(8)
     seen = {kernels.BAND_PASS: 0, kernels.BAND_FAIL: 0, kernels.BAND_NUMPY: 0}
     for trial in range(30):
-        prob = _problem(rng, m=int(rng.integers(12, 160)), d=int(rng.integers(2, 4)))
-        a, b = prob.u[0], prob.u[-1]
-        nk = int(rng.integers(1, max(2, len(prob.u) // 6)))
-        t = clamped_knots(np.unique(np.round(np.sort(rng.uniform(a, b, nk)), 4)), a, b)
-        try:
-            written = prob.quantizer.curve(lsq_spline(prob.u, prob.targets, t, 3))
-        except SchoenbergWhitneyError:
+        got = _random_candidate(rng, 160, 6)
+        if got is None:
             continue
+        prob, written = got
         uf = np.ascontiguousarray(prob.foot_points(written)[1])
         bounds = segment_band_bounds(written, prob.points, uf)
         top = float(bounds.max())

@@ -77,6 +77,22 @@ def _problem(rng, m=120, d=3):
                           kappa_allow=0.5, contour_tol=0.015, sagitta_cap=0.005)
 
 
+def _random_candidate(rng, m_max: int, per_knot: int):
+    """``(prob, written)``: a random region (:func:`_problem`, 12 to ``m_max`` points, 2-D or
+    3-D) and its written least-squares cubic on random knots (about one per ``per_knot``
+    points); None where the knots break the Schoenberg-Whitney condition."""
+    from nurbspost.core.lsq import SchoenbergWhitneyError
+
+    prob = _problem(rng, m=int(rng.integers(12, m_max)), d=int(rng.integers(2, 4)))
+    a, b = prob.u[0], prob.u[-1]
+    nk = int(rng.integers(1, max(2, len(prob.u) // per_knot)))
+    t = clamped_knots(np.unique(np.round(np.sort(rng.uniform(a, b, nk)), 4)), a, b)
+    try:
+        return prob, prob.quantizer.curve(lsq_spline(prob.u, prob.targets, t, 3))
+    except SchoenbergWhitneyError:
+        return None
+
+
 def test_candidate_checks_match_the_numpy_code(numpy_path):
     """foot points, bow and curvature guards and the least squares of a region, on good
     and bad candidates (from one interior knot to one per six points): the same arrays either way."""
@@ -284,19 +300,14 @@ def test_one_call_guards_match_the_numpy_code_and_defer_near_ties(numpy_path):
     positive values, and <= 0 wherever the numpy code has <= 0; a curvature within the
     margin of kappa_allow is left to the three-stage path (numpy's power)."""
     from nurbspost.core.curve import curvature_of
-    from nurbspost.core.lsq import SchoenbergWhitneyError
 
     rng = np.random.default_rng(21)
     seen = {"sure": 0, "deferred": 0, "marked": 0, "proven": 0, "sampled": 0}
     for trial in range(40):
-        prob = _problem(rng, m=int(rng.integers(12, 160)), d=int(rng.integers(2, 4)))
-        a, b = prob.u[0], prob.u[-1]
-        nk = int(rng.integers(1, max(2, len(prob.u) // 8)))
-        t = clamped_knots(np.unique(np.round(np.sort(rng.uniform(a, b, nk)), 4)), a, b)
-        try:
-            written = prob.quantizer.curve(lsq_spline(prob.u, prob.targets, t, 3))
-        except SchoenbergWhitneyError:
+        got = _random_candidate(rng, 160, 8)
+        if got is None:
             continue
+        prob, written = got
         uf = prob.foot_points(written)[1]
         h = np.diff(uf)
         kap = np.maximum.reduce([curvature_of(written(uf[:-1] + f * h, 1), written(uf[:-1] + f * h, 2))
