@@ -13,6 +13,7 @@ from ..pipeline.analyze import (  # noqa: F401  (re-exported for plot, bench and
     Analysis, CuttingPath, CuttingRun, Settings, analyze_program, cutting_path,
     exact_stop_time, machine_for, ratios, run_profile, strict, table_lines, to_json)
 from ..gcode.reader import read_program
+from ..pipeline.pool import input_size, kernels_for
 from .options import progress, quiet_option, read_input_text
 
 
@@ -54,7 +55,9 @@ def analyze_files(program_path, machine, settings, quiet, label="scheduling"):
     prog = read_program_file(program_path)
     try:
         n = len(cutting_path(prog).runs) if not quiet else 0
-        with progress(None, n, f"{label} {prog.filename}", quiet or n < PROGRESS_RUNS) as bar:
+        # the compiled kernels (the same figures) only where loading them pays
+        with kernels_for(input_size(program_path)), \
+                progress(None, n, f"{label} {prog.filename}", quiet or n < PROGRESS_RUNS) as bar:
             return analyze_program(prog, machine, settings, on_progress=bar.update)
     except NurbspostError as exc:
         raise click.ClickException(str(exc)) from exc

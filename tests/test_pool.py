@@ -211,3 +211,25 @@ def test_a_kernel_module_imported_after_the_build_is_compiled(tmp_path, monkeypa
         assert type(mod.twice).__name__ == "CPUDispatcher"    # compiled, put in place
     finally:
         del sys.modules[mod.__name__]
+
+
+def test_analyze_uses_the_kernels_only_for_large_inputs(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    from nurbspost.cli.main import cli
+    from nurbspost.core import jit
+    from nurbspost.pipeline import pool
+
+    src = tmp_path / "p.nc"
+    src.write_text(_program(n_pass=1, n=60, long_pass=5))
+    asked = []
+    real = jit.set_enabled
+    monkeypatch.setattr(jit, "set_enabled", lambda on: asked.append(bool(on)) or real(on))
+    outs = []
+    for limit in (src.stat().st_size + 1, src.stat().st_size):
+        monkeypatch.setattr(pool, "KERNEL_MIN_BYTES", limit)
+        r = CliRunner().invoke(cli, ["analyze", str(src), "--json", "-q"])
+        assert r.exit_code == 0, r.output
+        outs.append(r.output)
+    assert asked[0::2] == [False, True]         # off below the limit, on from it
+    assert outs[0] == outs[1]                   # the same figures either way
