@@ -50,10 +50,10 @@ def _build() -> None:
     _built = True
 
 
-def _chord_cost(px, py, pz, verts, valid, sag, j, vertex_exact):
+def _segdist(px, py, pz, verts, j):
+    """:func:`~nurbspost.core.distance.segment_distances` of the point to chord ``j``."""
     ax, ay, az = verts[j, 0], verts[j, 1], verts[j, 2]
-    bx, by, bz = verts[j + 1, 0], verts[j + 1, 1], verts[j + 1, 2]
-    abx, aby, abz = bx - ax, by - ay, bz - az
+    abx, aby, abz = verts[j + 1, 0] - ax, verts[j + 1, 1] - ay, verts[j + 1, 2] - az
     ll = (abx * abx + abz * abz) + aby * aby
     pax, pay, paz = px - ax, py - ay, pz - az
     num = (pax * abx + paz * abz) + pay * aby
@@ -62,10 +62,15 @@ def _chord_cost(px, py, pz, verts, valid, sag, j, vertex_exact):
     qx = px - (ax + s * abx)
     qy = py - (ay + s * aby)
     qz = pz - (az + s * abz)
-    d = math.sqrt((qx * qx + qy * qy) + qz * qz) + sag[j]
+    return math.sqrt((qx * qx + qy * qy) + qz * qz)
+
+
+def _chord_cost(px, py, pz, verts, valid, sag, j, vertex_exact):
+    d = _segdist(px, py, pz, verts, j) + sag[j]
     if vertex_exact:
-        da = math.sqrt((pax * pax + pay * pay) + paz * paz)
-        dx, dy, dz = px - bx, py - by, pz - bz
+        ax, ay, az = px - verts[j, 0], py - verts[j, 1], pz - verts[j, 2]
+        da = math.sqrt((ax * ax + ay * ay) + az * az)
+        dx, dy, dz = px - verts[j + 1, 0], py - verts[j + 1, 1], pz - verts[j + 1, 2]
         db = math.sqrt((dx * dx + dy * dy) + dz * dz)
         d = min(d, min(da, db))
     if not valid[j]:
@@ -234,21 +239,6 @@ def path_levels(path, vc, dv, qv, ref, floor, limit, eps, max_levels, chunk, ban
                  float(floor), float(limit), float(eps), int(max_levels), int(chunk), band,
                  steps, out)
     return out
-
-
-def _segdist(px, py, pz, verts, j):
-    """:func:`~nurbspost.core.distance.segment_distances` of the point to chord ``j``."""
-    ax, ay, az = verts[j, 0], verts[j, 1], verts[j, 2]
-    abx, aby, abz = verts[j + 1, 0] - ax, verts[j + 1, 1] - ay, verts[j + 1, 2] - az
-    ll = (abx * abx + abz * abz) + aby * aby
-    pax, pay, paz = px - ax, py - ay, pz - az
-    num = (pax * abx + paz * abz) + pay * aby
-    s = num / (ll if ll > 0 else 1.0)
-    s = min(max(s, 0.0), 1.0)
-    qx = px - (ax + s * abx)
-    qy = py - (ay + s * aby)
-    qz = pz - (az + s * abz)
-    return math.sqrt((qx * qx + qy * qy) + qz * qz)
 
 
 def _global_kernel(pts, verts, valid, sag, bound, part, block, best, arg):
