@@ -12,19 +12,42 @@ from .machine import AXES, Machine
 from .feed_model import FeedProfile, Limit, _hermite
 
 
+STILL_AXIS_MM = 1e-6
+"""An axis whose path samples stay within this span (mm; 1 nm, a thousandth of the finest
+controller step) has no motion in :func:`axis_kinematics`: a constant Y evaluated on a NURBS
+curve varies by ~1e-16 mm, which the period's second differences turned into jerks of 1e-5."""
+
+
 # ----------------------------------------------------------------------------------------------
 # metrics
 # ----------------------------------------------------------------------------------------------
 def _tangent_at(p: FeedProfile, sq):
-    """Unit tangent of the path at arc lengths ``sq``: linear between samples, the outgoing
-    one at a corner (a repeated ``s``)."""
+    """Unit tangent of the path at arc lengths ``sq``, the outgoing one at a corner (a repeated
+    ``s``).
+
+    With the profile's points, the derivative of :meth:`FeedProfile.positions_at`'s cubic
+    Hermite (exact on straight cells, continuous across samples, its rate of turn within
+    O(ds^2) of ``kappa N``); without them, linear between the sample tangents. The linear
+    tangent turns at a constant rate per cell, so its rate jumps by about ``ds |d(kappa N)/ds|``
+    at every sample: at the period's finite differences that step showed as axis-jerk spikes of
+    tens of percent on tight curves (10^5 raster: 2.11 J where the Hermite tangent gives 1.49 J),
+    a measurement artefact, not motion.
+    """
     s, tg = p.s, p.tangents
     m = s.size
     c = np.clip(np.searchsorted(s, sq, side="right") - 1, 0, m - 2)
     h = s[c + 1] - s[c]
     with np.errstate(divide="ignore", invalid="ignore"):
         x = np.clip(np.where(h > 0, (sq - s[c]) / np.where(h > 0, h, 1.0), 0.0), 0.0, 1.0)
-    t = (1 - x)[:, None] * tg[c] + x[:, None] * tg[c + 1]
+    x = x[:, None]
+    if p.points is None:
+        t = (1 - x) * tg[c] + x * tg[c + 1]
+    else:
+        pts = p.points
+        hh = np.where(h > 0, h, 1.0)[:, None]
+        t = ((6 * x * x - 6 * x) / hh * (pts[c] - pts[c + 1]) + (3 * x * x - 4 * x + 1) * tg[c]
+             + (3 * x * x - 2 * x) * tg[c + 1])
+        t = np.where((h > 0)[:, None], t, tg[c])
     n = np.linalg.norm(t, axis=1, keepdims=True)
     return np.where(n > 0, t / np.where(n > 0, n, 1.0), 0.0)
 
@@ -101,6 +124,8 @@ def axis_kinematics(p: FeedProfile, machine: Machine | None = None) -> dict:
     V = p.v_time[:, None] * _tangent_at(p, p.s_time)
     if p.info.get("model") == "fir" and p.jerk_time > 0:
         V = _blend_corrections(V, p, p.jerk_time)
+    if p.points is not None:  # an axis held within 1 nm does not move (evaluation noise)
+        V[:, np.ptp(p.points, axis=0) <= STILL_AXIS_MM] = 0.0
     acc = np.diff(V, axis=0) / T
     jrk = np.diff(acc, axis=0) / T
     out.update(na=acc.shape[0], nj=jrk.shape[0], amax=np.abs(acc).max(axis=0),

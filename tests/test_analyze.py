@@ -273,3 +273,14 @@ def test_empty_program_has_null_figures(tmp_path):
     d = analyze_json(p)
     assert d["cycle_time_s"] == 0.0 and d["cutting_runs"] == 0
     assert d["mean_feed_ratio"] is None and d["peak_jerk"] == {"X": None, "Y": None, "Z": None}
+
+
+def test_axis_the_fitted_path_never_moves_has_no_motion(tmp_path):
+    """A circle in the XZ plane at Y = 0.15: its NURBS evaluates Y within ~1e-16 mm, which the
+    period's second differences used to turn into jerks of ~1e-5 mm/s^3; a still axis is 0."""
+    xz = circle_points(20.0, 2513, 4)[:, [0, 2, 1]] + [0.0, 0.15, 0.0]
+    a, b, run = fitted_pair(tmp_path, xz, 6000.0, 4)
+    assert run.report["nurbs_curves"] >= 1
+    f = analyze_json(b)
+    assert f["peak_accel"]["Y"] == 0 and f["peak_jerk"]["Y"] == 0 and f["rms_jerk"]["Y"] == 0
+    assert f["peak_jerk"]["X"] > 0 and f["peak_jerk"]["Z"] > 0

@@ -493,3 +493,36 @@ def test_long_random_polyline_keeps_the_limits():
         assert p.s[-1] == pytest.approx(length, rel=1e-9)
         assert p.cycle_time >= length / 100.0
         assert 0 < met["mean_feed_ratio"] <= 1.0
+
+
+def test_axis_jerk_measurement_follows_the_curve_not_the_sampling():
+    """The axis jerk of a tight curve of varying curvature (ellipse 1 x 0.2 mm, tip radius
+    0.04 mm, sampled every 0.01 mm like ``analyze``'s grid) at constant speed: the tangent of
+    the profile's cubic Hermite gives the exact jerk within 10 %; the tangent linear between
+    samples jumps its rate of turn at every sample (2.7x the peak)."""
+    from types import SimpleNamespace
+
+    from nurbspost.core.feed_metrics import _tangent_at
+
+    a, b, ds, v, T = 1.0, 0.2, 0.01, 3.0, 1e-3
+    u = np.linspace(0, np.pi, 200001)
+    dense = np.c_[a * np.cos(u), b * np.sin(u)]
+    arc = np.r_[0, np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))]
+
+    def on_curve(sq):
+        uu = np.interp(sq, arc, u)
+        d = np.c_[-a * np.sin(uu), b * np.cos(uu), 0 * uu]
+        return np.c_[a * np.cos(uu), b * np.sin(uu), 0 * uu], d / np.linalg.norm(d, axis=1)[:, None]
+
+    def jerk(tangent):
+        acc = np.diff(v * tangent, axis=0) / T
+        return np.linalg.norm(np.diff(acc, axis=0) / T, axis=1)
+
+    s = np.arange(0, arc[-1], ds)
+    pts, tg = on_curve(s)
+    sq = np.arange(0.1, s[-1] - 0.1, v * T)
+    exact = jerk(on_curve(sq)[1])
+    measured = jerk(_tangent_at(SimpleNamespace(s=s, tangents=tg, points=pts), sq))
+    assert np.abs(measured - exact).max() < 0.1 * exact.max()
+    linear = jerk(_tangent_at(SimpleNamespace(s=s, tangents=tg, points=None), sq))
+    assert linear.max() > 2 * exact.max()
