@@ -147,6 +147,15 @@ class GeneralPathMixin:
                     or any(get(g) is not None for g in ("scaling", "mirror", "rotation")))
         if nonmodal is not None:
             self._nonmodal(nonmodal, line_no, ns, fresh(), axes, params, scv)
+        if axes and get("dwell") is not None:
+            # Fanuc / Haas G04 X2.5: X is the dwell time, no move; another axis word in a
+            # dwell block means nothing we can rely on, so that axis becomes unknown
+            consumed = True
+            others = [i for i in axes if i != 0]
+            if others:
+                n = fresh()
+                for i in others:
+                    n[i] = _NAN
 
         # ---- motion ----
         mg = get("motion")

@@ -455,6 +455,19 @@ def test_dwell_and_cutter_compensation():
     assert b[6].fittable
 
 
+def test_fanuc_dwell_x_is_a_time_not_a_move():
+    """qa s7-1: ``G04 X0.5`` (Fanuc / Haas: dwell 0.5 s) does not move X, in G90 or G91; another
+    axis word in a dwell block makes that axis unknown instead of guessing."""
+    for dist in ("G90", "G91"):
+        p = rd(f"{dist} G1 X1 Y1 F100\nG04 X0.5\nG1 X2\n")
+        b = p.blocks
+        assert b[1].motion is None
+        assert xyz(b[1]) == [1, 1, 0]
+        assert xyz(b[2]) == ([2, 1, 0] if dist == "G90" else [3, 1, 0])
+    b = rd("G1 X1 Y1 Z1 F100\nG4 X1 Z5\nG1 X2 Y2\n").blocks
+    assert xyz(b[1])[:2] == [1, 1] and math.isnan(xyz(b[1])[2])
+
+
 # ---------------------------------------------------------------------------------------------
 # fittable and chains
 # ---------------------------------------------------------------------------------------------
