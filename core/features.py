@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
 from .vertices import _as_points, _check_distinct
 from .smoothing import three_point_radius
 
@@ -85,6 +86,32 @@ def _check_noise(resolution, noise_factor):
     if not (np.isfinite(f) and f >= 0):
         raise ValueError(f"noise_factor must be a finite number >= 0, got {noise_factor!r}")
     return r, f
+
+
+def _kernel_points(points):
+    """``points`` as the kernels take them (a C-contiguous float64 (m, 2 or 3) array, m >= 2),
+    or None: the numpy code then validates them (and raises what it raises)."""
+    if not kernels.ENABLED:
+        return None
+    p = points
+    if not (isinstance(p, np.ndarray) and p.dtype == np.float64):
+        p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] not in (2, 3) or p.shape[0] < 2:
+        return None
+    return np.ascontiguousarray(p)
+
+
+def _kernel_noise(resolution, noise_factor, min_prominence=None):
+    """``(resolution, noise_factor, min_prominence)`` as floats when they are valid
+    (``min_prominence`` None as -1), else None (the numpy code raises)."""
+    try:
+        r, f = _check_noise(resolution, noise_factor)
+    except (TypeError, ValueError):
+        return None
+    if min_prominence is None:
+        return r, f, -1.0
+    mp = float(min_prominence)
+    return (r, f, mp) if 0 <= mp <= 1 else None
 
 
 def _effective_resolution(p: np.ndarray, resolution: float) -> float:
@@ -146,6 +173,12 @@ def inflection_points(points, *, resolution=DEFAULT_RESOLUTION, noise_factor=1.0
     >>> inflection_points(np.c_[x, np.sin(x)])
     array([6])
     """
+    q = _kernel_points(points)  # compiled: the same indices (kernels_features)
+    args = _kernel_noise(resolution, noise_factor) if q is not None else None
+    if args is not None and kernels.valid_points(q):
+        if q.shape[0] < 4:
+            return np.empty(0, dtype=np.int64)
+        return kernels.inflections(q, args[0], args[1])
     p = _as_points(points)
     _check_distinct(p, np.linalg.norm(np.diff(p, axis=0), axis=1))
     resolution, noise_factor = _check_noise(resolution, noise_factor)
@@ -222,6 +255,30 @@ def _curvature_and_noise(p: np.ndarray, resolution: float, radius=None):
     return kappa, noise
 
 
+def _radius_arg(radius, m):
+    """The caller's radii as a float64 (m,) array, or None (the numpy code takes them)."""
+    r = np.asarray(radius)
+    return r if r.dtype == np.float64 and r.shape == (m,) else None
+
+
+def _maxima_fast(q, inflections, args, radius):
+    """:func:`curvature_maxima` by the kernel for valid points ``q``, or None when the numpy
+    code must run (inflections out of range, radii of another shape)."""
+    m = q.shape[0]
+    if inflections is None:
+        infl = kernels.inflections(q, args[0], args[1]) if m >= 4 else np.empty(0, dtype=np.int64)
+    else:
+        infl = np.asarray(inflections, dtype=np.int64).ravel()
+        if infl.size and (infl.min() < 0 or infl.max() > m - 1):
+            return None
+    if m < 3:
+        return np.empty(0, dtype=np.int64)
+    r = three_point_radius(q) if radius is None else _radius_arg(radius, m)
+    if r is None:
+        return None
+    return kernels.maxima(q, np.ascontiguousarray(infl), np.ascontiguousarray(r), *args)
+
+
 def curvature_maxima(points, inflections=None, *, resolution=DEFAULT_RESOLUTION, noise_factor=1.0,
                      min_prominence=0.5, radius=None) -> np.ndarray:
     """Curvature maxima between inflections (and between the ends and the inflections).
@@ -257,6 +314,12 @@ def curvature_maxima(points, inflections=None, *, resolution=DEFAULT_RESOLUTION,
     >>> curvature_maxima(np.c_[x, x**2])
     array([20])
     """
+    q = _kernel_points(points)  # compiled: the same indices (kernels_features)
+    args = _kernel_noise(resolution, noise_factor, min_prominence) if q is not None else None
+    if args is not None and kernels.valid_points(q):
+        out = _maxima_fast(q, inflections, args, radius)
+        if out is not None:
+            return out
     p = _as_points(points)
     m = p.shape[0]
     _check_distinct(p, np.linalg.norm(np.diff(p, axis=0), axis=1))
@@ -297,6 +360,31 @@ def curvature_maxima(points, inflections=None, *, resolution=DEFAULT_RESOLUTION,
     return np.unique(np.concatenate(out)).astype(np.int64)
 
 
+def _features_fast(points, preset_mask, resolution, noise_factor, min_prominence, radius):
+    """:func:`feature_points` in one kernel call, or None where the numpy code must run (and
+    raise what it raises): kernels off, points or arguments it would reject."""
+    q = _kernel_points(points)
+    args = _kernel_noise(resolution, noise_factor, min_prominence) if q is not None else None
+    if args is None:
+        return None
+    m = q.shape[0]
+    if preset_mask is None:
+        mask = np.zeros(0, dtype=bool)
+    else:
+        mask = np.asarray(preset_mask)
+        if mask.shape != (m,) or mask.dtype != bool:
+            return None
+    if radius is None:
+        if not kernels.valid_points(q):
+            return None
+        radius = three_point_radius(q)
+    r = _radius_arg(radius, m)
+    if r is None:
+        return None
+    status, out = kernels.feature_set(q, np.ascontiguousarray(mask), np.ascontiguousarray(r), *args)
+    return out if status == kernels.FEATURES_OK else None
+
+
 def feature_points(points, preset_mask=None, *, inflections=None, maxima=None,
                    resolution=DEFAULT_RESOLUTION, noise_factor=1.0, min_prominence=0.5,
                    radius=None) -> np.ndarray:
@@ -330,6 +418,10 @@ def feature_points(points, preset_mask=None, *, inflections=None, maxima=None,
     >>> feature_points(np.c_[x, x**2], mask)
     array([ 0, 20, 30, 50])
     """
+    if inflections is None and maxima is None:  # compiled: the same indices (kernels_features)
+        out = _features_fast(points, preset_mask, resolution, noise_factor, min_prominence, radius)
+        if out is not None:
+            return out
     p = _as_points(points)
     m = p.shape[0]
     parts = [np.array([0, m - 1], dtype=np.int64)]

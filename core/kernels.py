@@ -18,7 +18,8 @@ with or without numba; ``tests/test_kernels.py`` compares both paths bit for bit
 This module is the face; the kernels live by idea in :mod:`.kernels_spline` (evaluation and
 the shared scalar helpers), :mod:`.kernels_fit` (foot points, guards, the between test),
 :mod:`.kernels_lsq` (least squares) and :mod:`.kernels_band` (the band bound), :mod:`.kernels_guards` (a candidate's guards with
-certified bounds), :mod:`.kernels_points` (the three-point radius), on the lazy
+certified bounds), :mod:`.kernels_points` (the three-point radius), :mod:`.kernels_features` (inflections and
+curvature maxima), on the lazy
 numba machinery of :mod:`.jit`.
 
 numba is optional (``pip install nurbspost[fast]``): without it, or with the environment
@@ -42,13 +43,14 @@ sums rows that short in two lanes (even and odd columns, each left to right, the
 and the kernels' dot products do the same."""
 
 from .kernels_spline import curvature_parts, evaluate  # noqa: E402
-from .kernels_fit import foot_points, guards_finish, guards_raw, newton, within_between  # noqa: E402
+from .kernels_fit import between_points, foot_points, guards_finish, guards_raw, newton, within_between  # noqa: E402
 from .kernels_lsq import (REFIT_NUMPY, REFIT_OK, REFIT_SINGULAR, lsq_kkt, refit_finish,  # noqa: E402
                           refit_system, schoenberg_whitney)
 from .kernels_band import (BAND_FAIL, BAND_NUMPY, BAND_PASS, band_finish, band_pilot,  # noqa: E402
                            band_samples, band_verdict)
 from .kernels_guards import guards_bound  # noqa: E402
-from .kernels_points import three_point_radius  # noqa: E402
+from .kernels_points import noise_median, three_point_radius, turn_parts  # noqa: E402
+from .kernels_features import FEATURES_NUMPY, FEATURES_OK, feature_set, inflections, maxima, valid_points  # noqa: E402
 
 _jit_machinery.register(__name__)
 
@@ -56,4 +58,5 @@ __all__ = ["ENABLED", "MAX_DIM", "curvature_parts", "evaluate", "foot_points", "
            "newton", "within_between", "lsq_kkt", "schoenberg_whitney", "refit_system",
            "refit_finish", "REFIT_OK", "REFIT_NUMPY", "REFIT_SINGULAR", "band_finish",
            "band_pilot", "band_samples", "band_verdict", "BAND_PASS", "BAND_FAIL", "BAND_NUMPY", "guards_bound",
-           "three_point_radius"]
+           "three_point_radius", "FEATURES_OK", "FEATURES_NUMPY", "feature_set", "inflections",
+           "maxima", "valid_points", "turn_parts", "noise_median", "between_points"]

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import inline, jit
-from .kernels_spline import (_combine4, _cubic_levels, _d12_into, _dot, _find_interval,
+from .kernels_spline import (_combine4, _cubic_levels, _d12_into, _dot, _eval_point, _find_interval,
                              _maximum, _norm_diff, _pos, _s1_cross2, _segdist, _clipped)
 
 
@@ -226,3 +226,52 @@ def within_between(t, c, k, us, ref, tangent, limit):
         if not np.sqrt(acc) <= limit:
             return False
     return True
+
+
+@jit
+def between_points(t, c, u):
+    """:func:`~nurbspost.core.knots._between_reference_of` after its interpolant (knots ``t``,
+    homogeneous coefficients ``c`` of a cubic): the parameters at a quarter, the half and
+    three quarters between consecutive ``u`` (all quarters, then the halves, then the three
+    quarters, ``lo + f (hi - lo)``), the curve's points there and its unit tangents
+    (``C' / np.linalg.norm(C')``), where the speed is positive. The parameters are clamped to
+    the domain for the evaluation as :meth:`~nurbspost.core.curve.NurbsCurve.derivatives`
+    clamps them; the unclamped ones are returned."""
+    n = u.size - 1
+    d = c.shape[1] - 1
+    m = 3 * n
+    us = np.empty(m)
+    for f in range(3):
+        fr = 0.25 * (f + 1)
+        for i in range(n):
+            us[f * n + i] = u[i] + fr * (u[i + 1] - u[i])
+    lo = t[3]
+    hi = t[t.size - 4]
+    p0 = np.empty((m, d))
+    tan = np.empty((m, d))
+    keep = np.empty(m, dtype=np.int64)
+    h = np.empty(8)
+    buf = np.empty((1, d))
+    ell = 3
+    r = 0
+    for i in range(m):
+        x = min(max(us[i], lo), hi)
+        ell2 = _find_interval(t, 3, x, ell)
+        if ell2 >= 0:
+            ell = ell2
+        _eval_point(t, c, 3, x, 1, d, ell2, h, buf, 0)
+        acc = 0.0
+        for j in range(d):
+            acc = buf[0, j] * buf[0, j] if j == 0 else acc + buf[0, j] * buf[0, j]
+        speed = np.sqrt(acc)
+        if not speed > 0:
+            continue
+        for j in range(d):
+            tan[r, j] = buf[0, j] / speed
+        _eval_point(t, c, 3, x, 0, d, ell2, h, p0, r)
+        keep[r] = i
+        r += 1
+    out = np.empty(r)
+    for j in range(r):
+        out[j] = us[keep[j]]
+    return out, p0[:r].copy(), tan[:r].copy()

@@ -201,6 +201,9 @@ def _between_reference_of(prob: _RegionProblem):
         ref = interpolating_spline(prob.u, prob.points, DEGREE)
     except (ValueError, np.linalg.LinAlgError):
         return None
+    tck = ref.kernel_tck() if kernels.ENABLED else None
+    if tck is not None and 2 <= ref.ndim <= kernels.MAX_DIM:  # the same floats, compiled
+        return kernels.between_points(tck[0], tck[1], np.ascontiguousarray(prob.u, dtype=np.float64))
     lo, hi = prob.u[:-1], prob.u[1:]
     us = np.concatenate([lo + f * (hi - lo) for f in (0.25, 0.5, 0.75)])
     d0, d1 = ref.derivatives(us, 1)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
+
 __all__ = [
     "estimate_chord_tolerance",
     "excess_turning",
@@ -298,6 +300,16 @@ def noise_offset(points) -> float:
     >>> print(f"{1e3 * noise_offset(smooth):.2f} {1e3 * noise_offset(noisy):.2f}")
     0.13 0.63
     """
+    if kernels.ENABLED:  # compiled around numpy's arctan2: the same float (kernels_points)
+        q = np.asarray(points, dtype=float)
+        if q.ndim == 2 and q.shape[1] in (2, 3) and q.shape[0] >= 2:
+            status, length, cross, sn, dot = kernels.turn_parts(np.ascontiguousarray(q))
+            if status == 2:
+                return 0.0
+            if status == 0:
+                v = kernels.noise_median(length, cross, sn, np.arctan2(sn, dot))
+                if v == v:
+                    return float(v)
     p = _as_points(points)
     p = p[np.r_[True, np.any(p[1:] != p[:-1], axis=1)]]
     if len(p) < 5:
