@@ -152,12 +152,16 @@ def _language_start(s: str, m) -> bool:
     controller-language construct: a name in capitals (``SOFT``, ``CYCLE832``, ``MSG``,
     ``IF``; CAM systems write Sinumerik code in capitals, and a lower-case run such as
     ``X1 abc`` stays an error), an assignment or a string (``T="EM6"``, ``X=R1``), a macro
-    variable or expression as its value (Fanuc/LinuxCNC ``X#101``, ``Z[#1+2]``)."""
+    variable or expression as its value, signed or not (Fanuc/LinuxCNC ``X#101``, ``Z[#1+2]``,
+    ``Z-#101``, ``X-[#1]``)."""
     nxt = s[m.start() + 1:m.start() + 2]
     if s[m.start()].isupper() and (nxt.isupper() or nxt == "_"):
         return True
     after = s[m.end():m.end() + 1]
-    return after in ('=', '"', '[') or _VARIABLE.match(s, m.end()) is not None
+    if after in ('=', '"', '['):
+        return True
+    j = m.end() + 1 if after in "+-" and after else m.end()   # Z-#101, X+[#1*2]
+    return s[j:j + 1] == "[" or _VARIABLE.match(s, j) is not None
 
 
 def _language_line(s: str) -> LanguageLine:

@@ -243,7 +243,9 @@ def test_classic_mac_line_endings_kept_in_every_format(tmp_path, fmt):
 
 
 MACRO_LINES = ["#101=5.", "#<depth> = -2", "G1 X#101 Y[#102*2]", "IF [#1 GT 2] GOTO 600",
-               "WHILE [#1 LT 5] DO1", "END1"]
+               "WHILE [#1 LT 5] DO1", "END1",
+               # qa s7-2: a signed variable or expression as an axis value
+               "G1 Z-#101 F300.", "G1 X-[#1] Y+#2", "G1 X+#<_a>"]
 
 
 @pytest.mark.parametrize("line", SIEMENS_LINES + MACRO_LINES)
