@@ -7,6 +7,7 @@ from .discretize import discretize_command
 from .fit import fit_command
 from .plot import plot_command
 from .verify import verify_command
+from .warm import warm_command
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -20,6 +21,7 @@ cli.add_command(discretize_command)
 cli.add_command(verify_command)
 cli.add_command(analyze_command)
 cli.add_command(plot_command)
+cli.add_command(warm_command)
 
 
 DEBUG_ENV = "NURBSPOST_DEBUG"

@@ -45,14 +45,37 @@ a finishing raster in less time than the loading (10^5-line raster: 5.8 s CPU wi
 kernels, ~2.5x that without)."""
 
 
+FORCE_KERNELS = False
+"""The kernels on whatever the size (:func:`nurbspost.pipeline.warm.warm` sets it while it
+compiles them on its small workload)."""
+
+
+def kernels_wanted(input_bytes: int | None) -> bool:
+    """Whether an input of ``input_bytes`` (None: unknown size) runs on the compiled kernels:
+    from :data:`KERNEL_MIN_BYTES` on, or unknown; while they are not compiled yet
+    (:func:`nurbspost.pipeline.warm.is_warm`) only from
+    :data:`~nurbspost.pipeline.warm.COLD_KERNEL_MIN_BYTES` on (or unknown), and a background
+    process compiles them for the next run (:func:`~nurbspost.pipeline.warm.warm_in_background`)."""
+    from ..core import jit
+    from . import warm
+
+    if FORCE_KERNELS or not jit.AVAILABLE:
+        return jit.AVAILABLE
+    if input_bytes is not None and input_bytes < KERNEL_MIN_BYTES:
+        return False
+    if not warm.enabled() or warm.is_warm():
+        return True
+    warm.warm_in_background()
+    return input_bytes is None or input_bytes >= warm.COLD_KERNEL_MIN_BYTES
+
+
 @contextlib.contextmanager
 def kernels_for(input_bytes: int | None):
-    """The compiled kernels on for an input of ``input_bytes`` of at least
-    :data:`KERNEL_MIN_BYTES` (None: unknown size, on), off below, for the calls inside; the
-    state before is restored after. The output is the same bytes either way."""
+    """The compiled kernels on for the calls inside where :func:`kernels_wanted` says so, off
+    otherwise; the state before is restored after. The output is the same bytes either way."""
     from ..core import jit
 
-    was = jit.set_enabled(input_bytes is None or input_bytes >= KERNEL_MIN_BYTES)
+    was = jit.set_enabled(kernels_wanted(input_bytes))
     try:
         yield
     finally:

@@ -1,5 +1,11 @@
+import os
+
 import numpy as np
 import pytest
+
+# no background compilation of the kernels from the tests (nurbspost.pipeline.warm); the
+# kernel policy takes the cache as warm, as the tests of it expect
+os.environ.setdefault("NURBSPOST_WARM", "0")
 
 
 def g01_program(points, *, units="G21", feed=1200.0, header=("%", "O1234 (TEST)"),
