@@ -117,6 +117,10 @@ def moves_unanchored(relative, cur, new) -> bool:
     return False
 
 
+RIGID_TRANSFORMS = frozenset({"rotation", "mirror"})
+"""Transforms that keep distances (G68, G51.1): a path fitted in program coordinates keeps
+its tolerance on the machine."""
+
 SUBPROGRAM_UNDECIDED = frozenset({"distance", "motion", "feed"})
 """What a subprogram body after the main program must state before anything in it is fitted:
 the caller's distance mode, motion mode and feed at the call are not known here."""
@@ -128,7 +132,10 @@ def subprogram_start(it) -> None:
     ``it`` reads on, its body can be fitted like any other. The position at the call is not
     known (every axis unanchored, as after any ``O`` number) nor are the caller's distance
     mode, motion mode and feed (:data:`SUBPROGRAM_UNDECIDED`: nothing is fitted until the body
-    states them). Units, plane and feed mode are taken from the main program's end (the
+    states them). A transform that does not keep distances (scaling G51, polar G16,
+    diameter G7, a modal macro call) active at any call read so far is undecided too: the body
+    may run under it, so nothing in it is fitted until it states that group's mode (``G50``,
+    ``G15``, ``G8``; a modal macro call never: G67 is not read). Units, plane and feed mode are taken from the main program's end (the
     assumption: a program's subprograms run in its units and plane; a body in G93 is never
     fitted anyway). Lines after the end stay leniently read (a malformed one is kept as
     written, as before)."""
@@ -136,6 +143,7 @@ def subprogram_start(it) -> None:
     it.after_end = True
     it.relative.update(range(6))
     it.undecided.update(SUBPROGRAM_UNDECIDED)
+    it.undecided.update(it.call_transforms)
 
 
 def language_modes(it, line, state) -> None:
@@ -175,6 +183,7 @@ def unanchor_after(it, tk, gcodes, params, cur, new, state, f_word) -> None:
     everything = range(6)
     if is_call(gcodes, tk.mcodes, params):
         it.relative.update(everything)
+        it.call_transforms.update(it.transform - RIGID_TRANSFORMS)
         return
     if tk.block_delete:
         if f_word is not None and f_word != state.feed:

@@ -39,6 +39,7 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
         self.g92_saved = [0.0] * 6
         self.local = [0.0] * 6
         self.transform = set()
+        self.call_transforms = set()       # non-rigid transforms active at a call (:mod:`.flow`)
         self.last_basic = None
         self.cycle_r = None
         self.cycle_initial = None

@@ -266,6 +266,24 @@ def _main_and_sub(body_head):
             + "\nM99\n")
 
 
+@pytest.mark.parametrize("on,off,fitted_after_off", [
+    ("G51 X0 Y0 P3.", "G50", True), ("G16", "G15", True), ("G51 X0 Y0 I2. J1.", "G50", True),
+    ("G66 P9000", "G67", False), ("G68 X0 Y0 R30.", None, True), ("G51.1 X0", None, True)])
+def test_subprogram_called_under_a_transform_is_not_fitted(tmp_path, on, off, fitted_after_off):
+    """qa s7-3: a body after M30 called under scaling / polar / a modal macro runs under it on
+    the control, so it is fitted only from where it states that mode off itself; rotation and
+    mirroring keep distances and leave the body fitted."""
+    body = "G90 G0 X20 Y0\nG1 X20 Y0 Z0 F300\n" + "\n".join(_arc()) + "\n"
+    main = f"O2000\nG21 G90 G94 G17\nG0 X0 Y0 Z5\n{on}\nM98 P2001\nG69 G50 G15 G50.1 G67\nM30\n"
+    text = main + "O2001 (SUB)\n" + body + "M99\n"
+    out = _fit(tmp_path, text)
+    assert ("G06.2" in out) == (off is None)
+    assert verify_texts(text, out, TOL).ok
+    if off is not None:
+        text2 = main + f"O2001 (SUB)\n{off}\n" + body + "M99\n"
+        assert ("G06.2" in _fit(tmp_path, text2, "off.nc")) == fitted_after_off
+
+
 def test_subprogram_after_m30_is_fitted_once_it_states_its_modes(tmp_path):
     text = _main_and_sub("G90 G0 X20 Y0\n")
     out = _fit(tmp_path, text)
