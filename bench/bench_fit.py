@@ -35,9 +35,13 @@ import threading
 import time
 from pathlib import Path
 
-from nurbspost.pipeline.fit import fit_path
-from nurbspost.pipeline.options import FitOptions
-from nurbspost.pipeline.stream import Phases
+# the steady state of an installation whose kernels are compiled (nurbspost warm): no
+# background compilation, the kernels from 128 KiB on (nurbspost.pipeline.warm)
+os.environ.setdefault("NURBSPOST_WARM", "0")
+
+from nurbspost.pipeline.fit import fit_path  # noqa: E402
+from nurbspost.pipeline.options import FitOptions  # noqa: E402
+from nurbspost.pipeline.stream import Phases  # noqa: E402
 
 WORD = re.compile(r"[A-Za-z][+-]?[0-9.]+")
 
