@@ -152,7 +152,8 @@ def language_modes(it, line, state) -> None:
     (the ``"macro"`` transform, as ``G66``), a bare ``MCALL`` off; a motion G word sets the
     motion mode; other known G words whose mode differs and any feed leave their mode (or the
     feed) undecided: nothing is fitted until a plain block states it (unknown G words have no
-    lasting effect, as on a plain line)."""
+    lasting effect, as on a plain line); a G word whose code is a parameter (``G#1``) leaves
+    every mode of :data:`MODES_OF_A_G_VALUE` undecided."""
     if line.keyword == "MCALL":
         if line.rest:
             it.transform.add("macro")
@@ -166,11 +167,18 @@ def language_modes(it, line, state) -> None:
             continue             # a code the reader does not know: as on a plain line
         elif getattr(state, grp, None) != g:
             it.undecided.add(grp)
+    if line.any_g:
+        it.undecided.update(MODES_OF_A_G_VALUE)
     if line.feed:
         it.undecided.add("feed")
 
 
 _LANGUAGE_MOTION = frozenset({"G0", "G1", "G2", "G3"})
+MODES_OF_A_G_VALUE = frozenset({"motion", "plane", "distance", "feed_mode", "units",
+                                "cutter_comp", "tool_length", "coord_system", "polar",
+                                "scaling", "mirror", "rotation", "diameter"})
+"""The modes a G word with a parameter or expression as its code (``G#1``) may have changed:
+undecided until a plain block states each of them."""
 
 
 def unanchor_after(it, tk, gcodes, params, cur, new, state, f_word) -> None:

@@ -126,7 +126,8 @@ _STRING = re.compile(r'"[^"]*"?')
 _VARIABLE = re.compile(r"#\s*(?:[0-9]|<)")                        # X#101, Z#<depth>
 _ASSIGNMENT = re.compile(r"#\s*(?:[0-9]+|<[^>]*>)\s*=")          # #101 = ..
 _LANG_G = re.compile(r"(?<![A-Za-z0-9_.])[Gg]\s*([0-9]+(?:\.[0-9]+)?)(?![A-Za-z0-9_.])")
-_LANG_F = re.compile(r"(?<![A-Za-z0-9_.])[Ff](?=\s*[=0-9.+-])")
+_LANG_F = re.compile(r"(?<![A-Za-z0-9_.])[Ff](?=\s*[=0-9.+\-#\[])")   # F1500, F=R1, F#1, F[..]
+_LANG_G_VALUE = re.compile(r"(?<![A-Za-z0-9_.])[Gg](?=\s*[#\[])")        # G#1, G[#2]: any code
 _LANG_KEYWORD = re.compile(r"\s*(?:[Nn]\s*[0-9]+\s*)?([A-Za-z_][A-Za-z0-9_]+)")
 
 
@@ -137,7 +138,9 @@ class LanguageLine:
     GOTOF``, labels ``LBL1:``; Fanuc macro B / LinuxCNC ``#101=5``, ``G1 X#101 Y[#2*2]``): the
     line is passed through as written and the reader does not
     follow it (every axis unanchored after it, :mod:`.flow`). ``gcodes``: its plain G words
-    (their modes are applied or left undecided), ``feed``: whether it sets the feed,
+    (their modes are applied or left undecided), ``any_g``: whether it has a G word whose
+    code is a parameter or expression (``G#1``: any mode may change), ``feed``: whether it
+    sets the feed (``F1500``, ``F#1``, ``F[#1*2]``),
     ``keyword``: its first name (``MCALL`` switches modal cycle calls), ``rest``: whether
     anything follows the keyword."""
 
@@ -145,6 +148,7 @@ class LanguageLine:
     feed: bool
     keyword: str | None
     rest: bool
+    any_g: bool = False
 
 
 def _language_start(s: str, m) -> bool:
@@ -174,7 +178,8 @@ def _language_line(s: str) -> LanguageLine:
     k = _LANG_KEYWORD.match(bare)
     keyword = k.group(1).upper() if k else None
     rest = bool(k and bare[k.end():].strip())
-    return LanguageLine(gcodes, bool(_LANG_F.search(bare)), keyword, rest)
+    return LanguageLine(gcodes, bool(_LANG_F.search(bare)), keyword, rest,
+                        bool(_LANG_G_VALUE.search(bare)))
 _MESSAGE_M = {"M117", "M118", "M23", "M28", "M32", "M928"}     # M codes taking free text
 
 

@@ -260,6 +260,26 @@ def test_language_lines_pass_through_and_fitting_resumes(tmp_path, line):
     assert verify_texts(text, out, TOL).ok
 
 
+@pytest.mark.parametrize("line,restate", [
+    ("G1 X20 Y0 F#1", "G1 X{x:.3f} Y{y:.3f} F300"), ("G1 X20 Y0 F[#1*2]", "G1 X{x:.3f} Y{y:.3f} F300"),
+    ("F#<_f>", "G1 X{x:.3f} Y{y:.3f} F300"), ("G#1 X20 Y0", None), ("G[#1] X20 Y0", None)])
+def test_feed_or_g_code_from_a_parameter_is_undecided(tmp_path, line, restate):
+    """qa s7-4/s7-5: ``F#1`` sets a feed the reader does not know and ``G#1`` any mode: the
+    long run after them is not fitted (it was, at the old feed / as G1 where the control
+    runs G0) until a plain block states the feed; after ``G#1`` nothing is (every mode of
+    MODES_OF_A_G_VALUE would have to be restated)."""
+    arc = _arc(120)
+    text = ("#1=1\nG21 G90 G94 G17\nG0 X20 Y0 Z5\nG1 Z0 F300\n" + line + "\n"
+            + "\n".join(arc) + "\nM30\n")
+    out = _fit(tmp_path, text)
+    assert "G06.2" not in out and out == text
+    if restate is not None:
+        arc2 = _arc(120, a0=math.pi / 2, a1=math.pi)
+        again = text.replace("M30\n", restate.format(x=-0.0, y=20.0) + "\n" + "\n".join(arc2)
+                             + "\nM30\n")
+        assert "G06.2" in _fit(tmp_path, again, "again.nc")
+
+
 def _main_and_sub(body_head):
     return ("O2000\nG21 G90 G94 G17\nG0 X0 Y0 Z5\nM98 P2001\nG52 X40 Y0\nM98 P2001\nM30\n"
             "O2001 (SUB)\n" + body_head + "G1 X20 Y0 Z0 F300\n" + "\n".join(_arc())
