@@ -23,5 +23,8 @@ def warm_command():
     if not jit.AVAILABLE:
         raise click.ClickException("numba is not installed (or NURBSPOST_JIT=0): no kernels "
                                    "to compile; the numpy code is used")
-    seconds = warm.warm()
+    try:
+        seconds = warm.warm()
+    except OSError as exc:   # the marker's directory not writable: compiled, but not marked
+        raise click.ClickException(f"cannot write {warm.marker_path()}: {exc.strerror or exc}")
     click.echo(f"kernels compiled and cached in {seconds:.1f} s ({warm.marker_path()})", err=True)

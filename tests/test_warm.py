@@ -80,3 +80,17 @@ def test_warm_compiles_and_marks(tmp_path, monkeypatch):
     assert res.exit_code == 0, res.output
     assert "kernels compiled and cached in" in res.output
     assert warm.is_warm() and jit.ENABLED == was and not pool.FORCE_KERNELS
+
+
+def test_warm_command_unwritable_cache_is_one_line_error(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    from nurbspost.cli.main import cli
+
+    ro = tmp_path / "ro"
+    ro.write_text("a file where the cache directory should be\n")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(ro))
+    monkeypatch.setattr(warm, "_workload", lambda: "G21 G90\nG0 X0 Y0 Z5\nM30\n")
+    res = CliRunner().invoke(cli, ["warm"])
+    assert res.exit_code == 1
+    assert "cannot write" in res.output and "Traceback" not in res.output
