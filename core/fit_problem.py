@@ -144,6 +144,7 @@ class _RegionProblem:
     _lsq: tuple | None = None              # (fields, _refit_setup) once computed
     _refits: dict | None = None            # compiled refits by knot vector (_fit_compiled)
     _verdicts: dict | None = None          # written_passes by (curve, tol)
+    _refined: set | None = None            # written interior knots the refinement found violating
 
     def _kernel_points(self) -> bool:
         """Whether the compiled kernels take this region's points (float64, 2-7 columns)."""

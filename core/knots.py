@@ -106,6 +106,7 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
         curve = _fit_with_knots(prob, prob.u[f[1:-1]])
     except SchoenbergWhitneyError:
         return None
+    refined = prob._refined = set()
     for it in range(1, max_iter + 1):
         written, dist, bow, u_foot = prob.measure(curve)
         bad_pts = np.flatnonzero(dist > prob.tol)
@@ -115,6 +116,7 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
             bad_seg = prob.contour_violations(written, u_foot)
             if bad_seg.size == 0:
                 return written, float(dist.max(initial=0.0)), f, it
+        refined.add(_interior_knots(written).tobytes())  # for remove_knots: violating
         # a violating point inside an interval marks it; one that is a feature marks both
         # intervals it bounds; a violating segment marks the interval that holds it
         last = len(f) - 2
@@ -152,6 +154,12 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
             return None
         f = grown
     return None
+
+
+def _interior_knots(curve: NurbsCurve) -> np.ndarray:
+    """The distinct interior knots of ``curve``, sorted."""
+    a, b = curve.domain
+    return np.unique(curve.knots[(curve.knots > a) & (curve.knots < b)])
 
 
 def _median_splits(f, interval):
@@ -212,6 +220,18 @@ def _between_reference_of(prob: _RegionProblem):
     return us[ok], d0[ok], d1[ok] / speed[ok, None]
 
 
+REMOVE_SKIPS_REFINED = True
+"""Knot removal does not refit a knot vector the median refinement fitted and found violating
+(:func:`refine_by_median` records the written interior knots of each of its violating curves,
+``_RegionProblem._refined``): removing the knots a later refinement round added gives that
+vector back. The refinement fitted it on the unrounded knots and judged the points at ``tol``,
+the guards and the band; removal refits on the written (rounded) knots and asks for the same
+and for the between reference: a knot rounding (5e-5 of a parameter of millimetres) apart, the
+same question, and the same answer wherever it was measured (bench_fit's 10^5-line raster:
+220 such removal trials, qa's programs 27, every one rejected; a 94-point ridge whose
+refinement went 0 -> 1 -> 2 interior knots takes one refit less)."""
+
+
 def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16,
                  singles: int = 3, keep: float = PRUNE_KEEP, resume: bool = True):
     """Knot removal after the fit (in the spirit of The NURBS Book A5.8, by refitting):
@@ -237,12 +257,15 @@ def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16
     within ``keep * tol`` (default :data:`PRUNE_KEEP`) and, since the points are the design's
     samples and a curve that spends the whole tolerance on them can leave the design by more
     than ``tol`` between them, the curve within ``tol`` of the points' interpolating spline
-    between them (:func:`_between_reference`). Returns ``(curve, knots_removed)``."""
+    between them (:func:`_between_reference`). A knot vector the refinement found violating is
+    not refitted (:data:`REMOVE_SKIPS_REFINED`). Returns ``(curve, knots_removed)``."""
     removed = 0
     current = written
     keep_tol = keep * prob.tol
     between = _between_reference(prob)
-    failed = set()  # knot vectors refitted and rejected: a later round often proposes one again
+    # knot vectors refitted and rejected: a later round often proposes one again, and the
+    # refinement's violating curves are rejected already (REMOVE_SKIPS_REFINED)
+    failed = set(prob._refined or ()) if REMOVE_SKIPS_REFINED else set()
     last = None  # the last batch removed
     for _ in range(max_rounds):
         t, sig = knot_significance(current)

@@ -87,3 +87,24 @@ def test_short_region_whose_interpolant_fails_is_not_refined(monkeypatch):
     old = fit.fit_region(fine, 0.005, quantizer=q)
     assert now.curve is not None and np.array_equal(now.curve.control_points,
                                                      old.curve.control_points)
+
+
+def test_removal_does_not_refit_what_the_refinement_rejected(monkeypatch):
+    # a 60-point ridge: the refinement goes 0 -> 1 interior knot; removing that knot gives
+    # back the refinement's first curve, which violated
+    from test_refine_creases import _problem
+    pts = _ridge_pass(n=60, y=0.0)
+    out = {}
+    for skip in (False, True):
+        monkeypatch.setattr(knots, "REMOVE_SKIPS_REFINED", skip)
+        prob = _problem(pts)
+        res = knots.refine_by_median(prob, np.array([0, len(pts) - 1]))
+        assert res is not None and len(prob._refined) >= 1
+        n = _count_refits(monkeypatch)
+        curve, removed = knots.remove_knots(prob, res[0])
+        monkeypatch.undo()
+        out[skip] = (n["n"], curve, removed)
+        assert prob.written_passes(curve, prob.tol)
+    (old_refits, old_curve, old_removed), (new_refits, new_curve, new_removed) = out[False], out[True]
+    assert new_refits < old_refits and old_removed == new_removed == 0  # it was rejected
+    assert np.array_equal(old_curve.control_points, new_curve.control_points)
