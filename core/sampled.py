@@ -45,10 +45,45 @@ class SampledPath:
         seg = np.linalg.norm(np.diff(self.verts, axis=0), axis=1)
         return np.concatenate([[0.0], np.cumsum(seg)])
 
+    def __reduce__(self):
+        """Pickled with its constant arrays as a value and a length (a path of straight moves
+        has ``owner`` -1, ``u0`` 0, ``u1`` 1, ``sag`` 0 everywhere: half its bytes), the same
+        bits back (handed between processes: ``verify`` on two cores)."""
+        arrays = tuple(_packed(getattr(self, name)) for name in _ARRAYS)
+        return (_unpacked_path, (arrays, self.elements, self.__dict__.get("cum_length")))
+
     def polylines(self) -> list:
         """The polylines of the path (split at the invalid chords)."""
         cuts = np.flatnonzero(~self.valid) + 1
         return [p for p in np.split(self.verts, cuts)]
+
+
+_ARRAYS = ("verts", "valid", "sag", "owner", "u0", "u1", "node")
+
+
+def _packed(a: np.ndarray):
+    """``a``, or ``(dtype, first value, length)`` for a 1-D array whose items all have the
+    bits of its first (a sign of zero or a nan is kept)."""
+    if a.ndim != 1 or len(a) < 2 or a.dtype.itemsize not in (1, 8):
+        return a
+    bits = a.view(np.int64 if a.dtype.itemsize == 8 else np.int8)
+    if not bool((bits == bits[0]).all()):
+        return a
+    return (a.dtype.str, a[:1].copy(), len(a))
+
+
+def _unpacked(p) -> np.ndarray:
+    if type(p) is tuple:
+        dtype, first, n = p
+        return np.repeat(first.astype(dtype, copy=False), n)
+    return p
+
+
+def _unpacked_path(arrays, elements, cum_length):
+    path = SampledPath(*(_unpacked(p) for p in arrays), elements)
+    if cum_length is not None:
+        path.__dict__["cum_length"] = cum_length   # the cached_property's value, kept
+    return path
 
 
 def _chord_sag(el, u, pts) -> np.ndarray:
@@ -84,6 +119,9 @@ FLUSH = 1 << 16
 """Straight moves gathered before they go into one array (bounds the list of reader arrays)."""
 BATCH = 1 << 11
 """Plain cubic curves sampled in one compiled batch (bounds the batch's temporaries)."""
+BACKGROUND_BATCH = 1 << 9
+"""The batch when batches are sampled in the background (:class:`PathBuilder`'s
+``background``): smaller, so that little is left to sample when the reading ends."""
 
 
 def _element_chunk(k, u, pts, sag, prev) -> dict:
@@ -102,10 +140,19 @@ class PathBuilder:
 
     :meth:`line` takes straight moves (start, end: arrays whose first 3 values are X Y Z; the
     reader's shared position arrays make the join test an identity test), :meth:`element`
-    anything with ``sample_by_chord`` (sampled within ``sag_tol``)."""
+    anything with ``sample_by_chord`` (sampled within ``sag_tol``).
 
-    def __init__(self, sag_tol: float = SAG_MM):
+    ``background`` (optional): a function that starts a call elsewhere and returns a
+    function waiting for its outcome (:func:`nurbspost.pipeline.beside.in_thread`, or a
+    one-thread executor's ``lambda fn: ex.submit(fn).result``); the batches of plain cubics
+    are then sampled there while the caller goes on reading (the compiled loops release the
+    GIL), each into its own chunks, so the path is the same array for array."""
+
+    def __init__(self, sag_tol: float = SAG_MM, background=None):
         self.sag_tol = sag_tol
+        self._background = background
+        self._batch = BATCH if background is None else BACKGROUND_BATCH
+        self._waits: list = []          # batches sampled in the background, in order
         self._singles: list = []        # vertices of lines since the last chunk (arrays)
         self._joined: list = []         # per single vertex: chord from the previous vertex
         self._chunks: list = []         # finished pieces: dicts of arrays
@@ -181,11 +228,19 @@ class PathBuilder:
         self._pending.append(chunk)
         self._prev = None
         self._prev_xyz = end
-        if len(self._pending) >= BATCH:
-            self._sample_pending()
+        if len(self._pending) >= self._batch:
+            if self._background is None:
+                self._sample_pending()
+            else:
+                pend, self._pending = self._pending, []
+                self._waits.append(self._background(lambda: self._sample_batch(pend)))
 
     def _sample_pending(self) -> None:
         pend, self._pending = self._pending, []
+        self._sample_batch(pend)
+
+    def _sample_batch(self, pend) -> None:
+        """Sample the pending chunks ``pend`` (their curves) and fill them in."""
         if not pend:
             return
         els = [c["pending"][1] for c in pend]
@@ -244,6 +299,9 @@ class PathBuilder:
     def finish(self) -> SampledPath:
         self._flush()
         self._sample_pending()
+        waits, self._waits = self._waits, []
+        for wait in waits:                    # every batch in the background filled in
+            wait()
         verts, valid, sag, owner, u0, u1, node = [], [], [], [], [], [], []
         first = True
         for c in self._chunks:

@@ -370,9 +370,26 @@ def _levels(path, vc, dv, qv, ref, floor, limit, eps, max_levels, chunk=CHUNK):
     return out
 
 
+def _banded(path: SampledPath, ref: SampledPath) -> bool:
+    """Whether :func:`path_deviation` measures ``path`` by the band (else against the whole
+    reference at once: no valid chord on one side)."""
+    return (len(path) > 0 and len(ref) >= 2 and bool(path.valid.any())
+            and bool(ref.valid.any()))
+
+
+def vertex_nearest(path: SampledPath, ref: SampledPath, s_path, s_ref, anchors_path,
+                   anchors_ref, lo: int = 0, hi: int | None = None):
+    """``(dv, qv)`` of the vertices ``lo:hi`` of ``path``: the least ``distance + sag`` to a
+    chord of ``ref`` in the band around each one's mapped position, and that chord
+    (:func:`path_deviation`'s first step). Each vertex on its own, so parts give the values
+    of the whole, concatenated."""
+    q0 = _map(s_path, anchors_path, anchors_ref, s_ref, s_path[lo:hi])
+    return _local_nearest(path.verts[lo:hi], ref, q0)
+
+
 def path_deviation(path: SampledPath, ref: SampledPath, s_path, s_ref, anchors_path,
                    anchors_ref, limit: float, eps: float = 1e-6,
-                   max_levels: int = 40) -> tuple[float, int]:
+                   max_levels: int = 40, nearest=None) -> tuple[float, int]:
     """Upper bound of the distance of every point of ``path`` (each chord plus its ``sag``) to
     ``ref`` (each chord plus its ``sag``), exact to ``eps`` above the chords' bounds.
 
@@ -384,17 +401,23 @@ def path_deviation(path: SampledPath, ref: SampledPath, s_path, s_ref, anchors_p
     :func:`~nurbspost.core.distance.chord_deviation` does globally; chords that cannot exceed
     the running maximum are not refined. Where the bound exceeds ``limit`` the chord is
     measured against the whole reference (:func:`chord_deviation`). Returns the bound and the
-    number of chords measured globally."""
+    number of chords measured globally.
+
+    ``nearest`` (optional): a function giving the vertices' nearest chords ``(dv, qv)``, as
+    :func:`vertex_nearest` of all of them gives them (computed in parts elsewhere); asked
+    only where :func:`_banded` holds."""
     if len(path) == 0:
         return 0.0, 0
     if len(ref) == 0:
         return float("inf"), 0
     vc = np.flatnonzero(path.valid)
-    if vc.size == 0 or len(ref) < 2 or not ref.valid.any():
+    if not _banded(path, ref):
         segs = Segments(ref.polylines())
         return float(segs.nearest(path.verts)[0].max(initial=0.0)), 0
-    q0 = _map(s_path, anchors_path, anchors_ref, s_ref, s_path)
-    dv, qv = _local_nearest(path.verts, ref, q0)
+    if nearest is None:
+        dv, qv = vertex_nearest(path, ref, s_path, s_ref, anchors_path, anchors_ref)
+    else:
+        dv, qv = nearest()
     # the running maximum counts only figures that stand (at most ``limit``): chords above it
     # are measured again globally, so their local values must not stop the refinement
     e = np.maximum(dv[vc], dv[vc + 1])
@@ -435,32 +458,62 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
     """(a) every element end of ``original`` (its cutting points) to ``fitted``, (b) every
     point of ``fitted`` to ``original``'s polyline, by the sweep (see the module text).
 
-    (a) and (b) are independent (each reads only the paths and the anchors): ``beside``
-    (optional) is a function that starts a call elsewhere and returns a function waiting for
-    its result (:func:`nurbspost.pipeline.beside.beside`: another process); (b), from the
-    anchors on (they are found on both sides), then runs there while (a) runs here. The same
-    figures either way."""
+    (a) and (b) are independent (each reads only the paths and the anchors, found once):
+    ``beside`` (optional) is a function that starts a call in another thread of this process
+    and returns a function waiting for its outcome
+    (:func:`nurbspost.pipeline.beside.in_thread`: the time goes into compiled loops that
+    release the GIL). (b) then runs there while this thread measures the second half of the
+    fitted path's vertices for it (:func:`vertex_nearest`: each vertex on its own) and then
+    (a). The same figures either way."""
     if len(fitted) == 0:
         n = int(np.count_nonzero(original.node))
         return SweepResult(n, float("inf") if n else 0.0, 0.0, 0, 0, 0)
+    ia, ib = anchors(original, fitted)
+    so, sf = original.cum_length, fitted.cum_length
+    io = np.flatnonzero(original.node)
+    pts = original.verts[io]
 
-    def part_b():
-        ia, ib = anchors(original, fitted)
-        return path_deviation(fitted, original, fitted.cum_length, original.cum_length, ib, ia,
-                              contour_tol)
+    def part_a():
+        return point_deviation(pts, so[io], fitted, so, sf, ia, ib, tol)
 
-    wait_b = beside(part_b) if beside is not None else None    # (b) from the anchors on
-    try:
-        ia, ib = anchors(original, fitted)
-        so, sf = original.cum_length, fitted.cum_length
-        io = np.flatnonzero(original.node)
-        pts = original.verts[io]
-        d_a, n_glob = point_deviation(pts, so[io], fitted, so, sf, ia, ib, tol)
-    except BaseException:
-        if wait_b is not None and hasattr(wait_b, "cancel"):
-            wait_b.cancel()           # nobody will wait for (b)
-        raise
-    d_b, n_chords = wait_b() if wait_b is not None else path_deviation(
-        fitted, original, sf, so, ib, ia, contour_tol)
+    if beside is None or not _banded(fitted, original):
+        d_a, n_glob = part_a()
+        d_b, n_chords = path_deviation(fitted, original, sf, so, ib, ia, contour_tol)
+    else:
+        d_a, n_glob, (d_b, n_chords) = _two_threads(fitted, original, sf, so, ib, ia,
+                                                    contour_tol, part_a, beside)
     return SweepResult(len(pts), float(d_a.max(initial=0.0)), d_b, n_glob, n_chords,
                        max(0, len(ia) - 2))
+
+
+def _two_threads(path, ref, s_path, s_ref, a_path, a_ref, limit, part_a, beside):
+    """(b) started by ``beside``, its vertices' nearest chords in two halves (the first
+    there, the second here), then (a) here; returns ``(d_a, n_a, (d_b, n_b))``."""
+    import threading
+
+    n = len(path)
+    h = n // 2
+    here: list = []
+    ready = threading.Event()
+
+    def nearest():
+        d0, q0 = vertex_nearest(path, ref, s_path, s_ref, a_path, a_ref, 0, h)
+        ready.wait()
+        if not here:
+            raise RuntimeError("the other half was not measured")
+        d1, q1 = here[0]
+        return np.concatenate([d0, d1]), np.concatenate([q0, q1])
+
+    wait_b = beside(lambda: path_deviation(path, ref, s_path, s_ref, a_path, a_ref, limit,
+                                           nearest=nearest))
+    try:
+        try:
+            here.append(vertex_nearest(path, ref, s_path, s_ref, a_path, a_ref, h, n))
+        finally:
+            ready.set()
+        d_a, n_a = part_a()
+    except BaseException:
+        if hasattr(wait_b, "cancel"):
+            wait_b.cancel()           # nobody will wait for (b)
+        raise
+    return d_a, n_a, wait_b()

@@ -16,6 +16,7 @@ imported and the kernels compiled (or loaded from numba's cache) at the first ca
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -24,10 +25,19 @@ from .kernels import ENABLED
 __all__ = ["ENABLED", "band_min", "path_levels", "global_nearest"]
 
 _built = False
+_lock = threading.Lock()
 
 
 def _build() -> None:
-    """Replace the kernels of this module by numba dispatchers (once)."""
+    """Replace the kernels of this module by numba dispatchers (once; thread-safe: the
+    sweep's two checks may start in two threads at once)."""
+    if _built:
+        return
+    with _lock:
+        _build_locked()
+
+
+def _build_locked() -> None:
     global _built, ENABLED, _chord_cost, _band_one, _band_min_kernel, _path_levels, _mx, _mn
     global _segdist, _global_kernel, _box_gap
     if _built:

@@ -219,12 +219,15 @@ class ProgramSummary:
         return out
 
 
-def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM) -> ProgramSummary:
+def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
+              background=None) -> ProgramSummary:
     """A :class:`ProgramSummary` of the blocks of a program (any iterable, read once; also
     the Blocks, :class:`~nurbspost.gcode.runs.MoveRun` and
     :class:`~nurbspost.gcode.curve_runs.CurveRun` objects of
-    :func:`~nurbspost.gcode.reader.read_items`: the same summary)."""
-    pb = PathBuilder(sag)
+    :func:`~nurbspost.gcode.reader.read_items`: the same summary). ``background``: where
+    the path's curves are sampled while the blocks are read
+    (:class:`~nurbspost.core.sampled.PathBuilder`); the same summary."""
+    pb = PathBuilder(sag, background)
     line, element = pb.line, pb.element
     plain, texts = [], ([] if keep_texts else None)
     n_curves = 0
@@ -341,7 +344,7 @@ def verify_summaries(original: ProgramSummary, fitted: ProgramSummary, tol: floa
                      angle_tol: float = DEFAULT_ANGLE_TOL, beside=None) -> Verification:
     """The checks of :func:`verify_programs` on two summaries (``fitted`` with its texts), by
     the sweep (:func:`nurbspost.core.sweep.sweep_check`; ``beside``: its second check run
-    elsewhere, the same figures). Raises ValueError for an original that moves rotary axes
+    in another thread, the same figures). Raises ValueError for an original that moves rotary axes
     (those need the whole programs)."""
     if original.rotary:
         raise ValueError("rotary programs need verify_programs")

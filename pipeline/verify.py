@@ -18,9 +18,11 @@ before one of the fitted program, as when they are read one after the other.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 from ..gcode.reader import file_chunks, read_items, read_program
 from ..gcode.verify import Verification, summarize, verify_programs, verify_summaries
-from .beside import beside, can_fork
+from .beside import beside, can_fork, in_thread
 from .io import read_text
 from .pool import default_jobs
 
@@ -31,17 +33,36 @@ def _original_summary(lines, name):
     return so
 
 
+def _kernels_ready() -> None:
+    """The compiled kernels made ready before the fork and the threads (where they are on):
+    numba imported and every dispatcher in place once, here (the child inherits them, and
+    two threads never build them at once), and the line scan loaded, which the child's read
+    calls first."""
+    from ..core import jit, sweep_kernels
+    from ..gcode import run_scan
+
+    if not jit.ENABLED:
+        return
+    jit.build()
+    sweep_kernels._build()
+    run_scan.scan(b"X0\n")
+
+
 def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contour_tol,
                   angle_tol, whole, jobs=1):
     two = jobs >= 2 and can_fork()
+    if two:
+        _kernels_ready()
     if not two:
         so = summarize(read_items(orig_lines, original_name, curves=True))
         sf = None
     else:
         wait_o = beside(lambda: _original_summary(orig_lines, original_name))
         try:
-            sf, error = summarize(read_items(fit_lines, fitted_name, curves=True),
-                                  keep_texts=True), None
+            with ThreadPoolExecutor(1, thread_name_prefix="nurbspost-sample") as ex:
+                sf, error = summarize(read_items(fit_lines, fitted_name, curves=True),
+                                      keep_texts=True,
+                                      background=lambda fn: ex.submit(fn).result), None
         except Exception as exc:      # raised after the original's errors, if any
             sf, error = None, exc
         except BaseException:         # KeyboardInterrupt, SystemExit: the child goes too
@@ -58,7 +79,7 @@ def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contou
     elif error is not None:
         raise error
     return verify_summaries(so, sf, tol, contour_tol, angle_tol=angle_tol,
-                            beside=beside if two else None)
+                            beside=in_thread if two else None)
 
 
 def verify_texts(original: str, fitted: str, tol: float, original_name: str = "<original>",

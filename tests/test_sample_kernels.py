@@ -82,8 +82,8 @@ def test_batch_is_the_numpy_code():
         assert tol == 1e-4 or capped > 0
 
 
-def _build(items, sag=sampled.SAG_MM):
-    pb = PathBuilder(sag)
+def _build(items, sag=sampled.SAG_MM, background=None):
+    pb = PathBuilder(sag, background)
     for it in items:
         if isinstance(it, tuple):
             pb.line(*it)
@@ -147,3 +147,24 @@ def test_path_builder_same_path(monkeypatch):
 
     monkeypatch.setattr(sk, "sample_cubics", flagged)
     _same_paths(_build(items), slow)
+
+
+def test_path_builder_background_same_path(monkeypatch):
+    """Batches sampled in another thread while the builder goes on (verify's fitted read):
+    the same path, array for array, and the batches really went there."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from nurbspost.pipeline.beside import in_thread
+
+    items = _program(np.random.default_rng(5))
+    here = _build(items)
+    monkeypatch.setattr(sampled, "BACKGROUND_BATCH", 4)
+    started = []
+    with ThreadPoolExecutor(1) as ex:
+        def submit(fn):
+            started.append(fn)
+            return ex.submit(fn).result
+
+        _same_paths(_build(items, background=submit), here)
+    assert len(started) >= 8
+    _same_paths(_build(items, background=in_thread), here)

@@ -62,10 +62,12 @@ def test_two_processes_give_the_one_process_result(pair, tol, monkeypatch):
 
     text, fitted, o, f = pair
     one = verify_files(o, f, tol, jobs=1)
-    started = []
+    started, threads = [], []
     monkeypatch.setattr(pv, "beside", lambda fn: started.append(fn) or _beside.beside(fn))
+    monkeypatch.setattr(pv, "in_thread", lambda fn: threads.append(fn) or _beside.in_thread(fn))
     two = verify_files(o, f, tol, jobs=2)
-    assert len(started) == 2          # the original's read and the sweep's check (b)
+    assert len(started) == 1          # the original's read in a forked process
+    assert len(threads) == 1          # the sweep's check (b) in a thread
     assert _fields(two) == _fields(one)
     assert one.ok == (tol == TOL)
     assert one.nurbs_curves > 0 and one.points_checked > 400
@@ -163,3 +165,76 @@ def test_cancel_stops_the_child():
     wait.cancel()                     # twice: nothing
     with pytest.raises(RuntimeError):
         wait()
+
+
+def test_beside_hands_large_arrays_back_out_of_band():
+    """The arrays of the outcome travel out of band: the same bits (a sign of zero, nan),
+    writeable, a non-contiguous view too; and a sampled path's constant arrays come back."""
+    import numpy as np
+
+    from nurbspost.core.sampled import SampledPath
+
+    rng = np.random.default_rng(2)
+    a = rng.normal(size=(50_000, 3))
+    a[7] = [-0.0, np.nan, np.inf]
+    n = 60_000
+    path = SampledPath(rng.normal(size=(n, 3)), np.ones(n - 1, dtype=bool), np.zeros(n - 1),
+                       np.full(n - 1, -1, dtype=np.int64), np.zeros(n - 1),
+                       np.r_[np.ones(n - 2), -0.0], np.ones(n, dtype=bool), [])
+    path.cum_length
+    got_a, got_view, got_path = _beside.beside(lambda: (a, a[::2, 1], path))()
+    assert got_a.tobytes() == a.tobytes() and got_a.flags.writeable
+    assert got_view.tobytes() == a[::2, 1].tobytes()
+    for name in ("verts", "valid", "sag", "owner", "u0", "u1", "node", "cum_length"):
+        x, y = getattr(path, name), getattr(got_path, name)
+        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), name
+
+
+def test_sampled_path_pickles_its_constant_arrays_small():
+    import pickle
+
+    import numpy as np
+
+    from nurbspost.core.sampled import SampledPath
+
+    n = 100_000
+    z = np.zeros(n - 1)
+    path = SampledPath(np.zeros((n, 3)), np.ones(n - 1, dtype=bool), z, np.full(n - 1, -1),
+                       z, np.ones(n - 1), np.ones(n, dtype=bool), [])
+    data = pickle.dumps(path, protocol=5)
+    assert len(data) < 3 * 8 * n + 10_000                 # the vertices, little else
+    back = pickle.loads(data)
+    for name in ("valid", "sag", "owner", "u0", "u1", "node"):
+        x, y = getattr(path, name), getattr(back, name)
+        assert x.dtype == y.dtype and np.array_equal(x, y) and y.flags.writeable, name
+    mixed = SampledPath(np.zeros((3, 3)), np.ones(2, dtype=bool), np.array([0.0, -0.0]),
+                        np.full(2, -1), np.array([np.nan, np.nan]), np.ones(2),
+                        np.ones(3, dtype=bool), [])
+    back = pickle.loads(pickle.dumps(mixed))
+    assert back.sag.tobytes() == mixed.sag.tobytes()       # 0.0 and -0.0: not one value
+    assert back.u0.tobytes() == mixed.u0.tobytes()
+
+
+def test_sweep_in_two_threads_is_the_sweep_in_one(pair):
+    """sweep_check with (b) in a thread and its vertices measured in two halves: every
+    figure the one-thread sweep's; vertex_nearest in parts is the whole."""
+    import numpy as np
+
+    from nurbspost.core import sweep
+    from nurbspost.gcode.reader import read_items
+    from nurbspost.gcode.verify import summarize
+
+    text, fitted, o, f = pair
+    so = summarize(read_items([text], "o.nc", curves=True)).path
+    sf = summarize(read_items([fitted], "f.nc", curves=True)).path
+    for lim in ((0.005, 0.015), (0.0015, 0.004)):           # passing and failing
+        one = sweep.sweep_check(so, sf, *lim)
+        two = sweep.sweep_check(so, sf, *lim, beside=_beside.in_thread)
+        assert two == one
+    ia, ib = sweep.anchors(so, sf)
+    whole = sweep.vertex_nearest(sf, so, sf.cum_length, so.cum_length, ib, ia)
+    h = len(sf) // 3
+    parts = [sweep.vertex_nearest(sf, so, sf.cum_length, so.cum_length, ib, ia, lo, hi)
+             for lo, hi in ((0, h), (h, len(sf)))]
+    for k in range(2):
+        assert np.concatenate([p[k] for p in parts]).tobytes() == whole[k].tobytes()
