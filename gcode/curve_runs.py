@@ -35,6 +35,7 @@ import numpy as np
 from ..core.curve import NurbsCurve
 from .model import Block, _frozen6
 from .nurbs_read import G062Curve
+from . import run_scan
 from .runs import _NUM, _spline_open, _split, line_runs
 
 BODY_RUN = line_runs(
@@ -96,10 +97,15 @@ def curve_lines(it, text: str, idx: int):
     :class:`CurveRun` objects, every other line by the line path. Returns the next index.
     The bodies found in ``text`` are parsed together (:class:`_Bodies`); each is taken as a
     run when the interpreter reaches it."""
-    count = text.count
-    spans = [m.span() for m in BODY_RUN.finditer(text)]
-    spans = [(a, b) for a, b in spans if count("\n", a, b) >= MIN_BODY]
-    bodies = _Bodies(text, spans, it.targets) if spans else None
+    scanned = _scanned(text)
+    if scanned is None:
+        count = text.count
+        spans = [m.span() for m in BODY_RUN.finditer(text)]
+        spans = [(a, b) for a, b in spans if count("\n", a, b) >= MIN_BODY]
+        bodies = _Bodies(text, spans, it.targets) if spans else None
+    else:
+        spans, scan_lines = scanned
+        bodies = _Bodies(text, spans, it.targets, scan_lines) if spans else None
     at = 0
     for k, (a, b) in enumerate(spans):
         if a > at:
@@ -127,6 +133,35 @@ def curve_lines(it, text: str, idx: int):
     return idx
 
 
+def _scanned(text: str):
+    """``(spans, (line_start, word_start, code, value, first lines))`` of the bodies in
+    ``text`` by the compiled scan (:func:`~nurbspost.gcode.run_scan.scan_bodies`: the lines
+    :data:`BODY_RUN` matches, the numbers ``fromstring`` reads), or None where it is not used
+    (no numba, a short text, non-ASCII text, a number it does not read exactly)."""
+    if not run_scan.usable(len(text)):
+        return None
+    data = text.encode("utf-8", "surrogateescape")
+    if len(data) != len(text):
+        return None
+    got = run_scan.scan_bodies(data)
+    if got is None:
+        return None
+    ls, ok, ws, code, value = got
+    L = len(ok)
+    if not L:
+        return [], None
+    edge = np.flatnonzero(np.diff(ok.view(np.int8), prepend=0, append=0))
+    l0, l1 = edge[0::2], edge[1::2]
+    terminated = l1 - l0 - ((l1 == L) & (not text.endswith("\n")))
+    keep = terminated >= MIN_BODY           # as many line ends as BODY_RUN's matches kept
+    l0, l1 = l0[keep], l1[keep]
+    spans = list(zip(ls[l0].tolist(), ls[l1].tolist()))
+    if not text.endswith("\n"):
+        ls = ls.copy()
+        ls[L] += 1                       # the unterminated last line as if terminated
+    return spans, (ls, ws, code, value, l0, l1)
+
+
 class _Bodies:
     """The candidate bodies ``text[a:b]`` of ``spans`` parsed at once: per line its words
     (numbers by ``numpy.fromstring``, the same floats as ``float``), per body where its
@@ -137,27 +172,20 @@ class _Bodies:
     reached). Arrays have one row more per body (row ``row0[k]``: the opening block's knot
     and point)."""
 
-    def __init__(self, text, spans, targets):
+    def __init__(self, text, spans, targets, scanned=None):
         self.spans = spans
         self.text = text
-        texts = [text[a:b] for a, b in spans]
-        joined = "".join(texts)
-        if not joined.endswith("\n"):
-            joined += "\n"              # an unterminated last line: parsed as terminated
-        data = joined.encode("ascii")
-        by = np.frombuffer(data, dtype=np.uint8)
-        ends_at = np.flatnonzero(by == 10)
-        L = len(ends_at)
-        codes = _CODE[by]
-        at = np.flatnonzero(codes >= 0)
-        code = codes[at]
-        line = np.searchsorted(ends_at, at)
-        vals = np.fromstring(data.translate(_BLANK), sep=" ")
-        self.ok = len(vals) == len(at)
-        if not self.ok:                   # never (the grammar has a number per letter)
-            return
         nb = len(spans)
-        m = np.array([t.count("\n") + (0 if t.endswith("\n") else 1) for t in texts])
+        if scanned is None:
+            got = self._tokens(text, spans)
+            self.ok = got is not None
+            if not self.ok:               # never (the grammar has a number per letter)
+                return
+        else:
+            got = self._scanned_tokens(spans, *scanned)
+            self.ok = True
+        m, rel_end, line, code, vals = got
+        L = len(rel_end)
         s0 = np.zeros(nb, dtype=np.int64)
         np.cumsum(m[:-1], out=s0[1:])
         body = np.repeat(np.arange(nb), m)
@@ -221,14 +249,50 @@ class _Bodies:
         H = np.empty((n_ext, 4))
         H[:, 3] = 1.0
         self.H = H
-        self.ends_at = ends_at
         self.s0 = s0
         # per body and per line as Python numbers: take() reads a few of each per curve
         self.m, self.f, self.closing_run = m.tolist(), self.f.tolist(), self.closing_run.tolist()
         self.first_bad, self.first_dec = self.first_bad.tolist(), self.first_dec.tolist()
         self.first_r, self.row0, self.s0l = self.first_r.tolist(), row0.tolist(), s0.tolist()
         self.Kl = self.K.tolist()
-        self.ends_l = ends_at.tolist()
+        self.ends_l = rel_end.tolist()
+
+    @staticmethod
+    def _tokens(text, spans):
+        """``(lines per body, per line its last character's offset from its body's start,
+        per word its line, letter code, number)`` by ``fromstring`` on the bodies' text."""
+        texts = [text[a:b] for a, b in spans]
+        joined = "".join(texts)
+        if not joined.endswith("\n"):
+            joined += "\n"              # an unterminated last line: parsed as terminated
+        data = joined.encode("ascii")
+        by = np.frombuffer(data, dtype=np.uint8)
+        ends_at = np.flatnonzero(by == 10)
+        codes = _CODE[by]
+        at = np.flatnonzero(codes >= 0)
+        code = codes[at]
+        line = np.searchsorted(ends_at, at)
+        vals = np.fromstring(data.translate(_BLANK), sep=" ")
+        if len(vals) != len(at):
+            return None
+        m = np.array([t.count("\n") + (0 if t.endswith("\n") else 1) for t in texts])
+        starts = np.zeros(len(spans), dtype=np.int64)
+        np.cumsum([len(t) for t in texts[:-1]], out=starts[1:])
+        return m, ends_at - np.repeat(starts, m), line, code, vals
+
+    @staticmethod
+    def _scanned_tokens(spans, ls, ws, code, value, l0, l1):
+        """:meth:`_tokens` from the compiled scan's lines ``l0[k]:l1[k]`` of each body."""
+        m = l1 - l0
+        first = np.repeat(l0 - np.concatenate([[0], np.cumsum(m)[:-1]]), m)
+        lines = np.arange(int(m.sum())) + first         # the bodies' lines in the scan
+        a = np.array([sp[0] for sp in spans], dtype=np.int64)
+        rel_end = ls[lines + 1] - 1 - np.repeat(a, m)
+        nw = ws[lines + 1] - ws[lines]
+        starts = np.repeat(ws[lines] - np.concatenate([[0], np.cumsum(nw)[:-1]]), nw)
+        words = np.arange(int(nw.sum())) + starts
+        line = np.repeat(np.arange(len(lines)), nw)
+        return m, rel_end, line, code[words], value[words]
 
     def take(self, it, k, idx):
         """``(CurveRun, characters used)`` of body ``k`` for the interpreter ``it`` now (its
@@ -277,11 +341,7 @@ class _Bodies:
         last = st.copy()
         last.position = end_pos
         a = self.spans[k][0]
-        lo = self.s0l[k]
-        ends = self.ends_l
-        start_char = 0 if lo == 0 else ends[lo - 1] + 1
-        used = ends[lo + end - 1] + 1 - start_char
-        used = min(used, self.spans[k][1] - a)
+        used = min(self.ends_l[self.s0l[k] + end - 1] + 1, self.spans[k][1] - a)
         run = CurveRun(idx, idx + 1, self.text[a:a + used], st, end_pos, curve, end, last,
                        None)
         it.curve = None

@@ -1,4 +1,5 @@
-"""The run reader's search for plain lines compiled: one pass over a chunk's bytes.
+"""The run reader's search for plain lines compiled: one pass over a chunk's bytes (and the
+same pass for the body lines of G06.2 curves, :func:`scan_bodies`).
 
 :func:`~nurbspost.gcode.runs.interpret_items` finds the runs of plain G1 lines with the regular
 expression :data:`~nurbspost.gcode.runs.PLAIN_RUN` and then reads each run's numbers with
@@ -31,8 +32,10 @@ as the regular expression on ~5 MB; once the kernels are loaded every chunk is).
 
 
 @jit
-def _scan(b, p10):
-    """``(line_start (L + 1,), plain (L,), word_start (L + 1,), code, value, exact)``."""
+def _scan(b, p10, letters, n_code, g_code):
+    """``(line_start (L + 1,), plain (L,), word_start (L + 1,), code, value, exact)`` for
+    the grammar of ``letters`` (per byte the code of a word letter, -1 for others), the code
+    of an ``N`` word and of a ``G1`` word (-1: no G word in the grammar)."""
     n = b.size
     L = 0
     words = 0
@@ -81,12 +84,12 @@ def _scan(b, p10):
             if i == j:
                 ok = False
             else:
-                code[nw] = 5
+                code[nw] = n_code
                 value[nw] = m
                 nw += 1
                 while i < e and (b[i] == 32 or b[i] == 9):
                     i += 1
-        if ok and i < e and (b[i] | 32) == 103:          # G 0* 1
+        if ok and g_code >= 0 and i < e and (b[i] | 32) == 103:          # G 0* 1
             i += 1
             while i < e and (b[i] == 32 or b[i] == 9):
                 i += 1
@@ -94,7 +97,7 @@ def _scan(b, p10):
                 i += 1
             if i < e and b[i] == 49:
                 i += 1
-                code[nw] = 4
+                code[nw] = g_code
                 value[nw] = 1.0
                 nw += 1
                 while i < e and (b[i] == 32 or b[i] == 9):
@@ -103,16 +106,8 @@ def _scan(b, p10):
                 ok = False
         count = 0
         while ok and i < e:
-            c = b[i] | 32
-            if c == 120:
-                k = 0
-            elif c == 121:
-                k = 1
-            elif c == 122:
-                k = 2
-            elif c == 102:
-                k = 3
-            else:
+            k = letters[b[i]]
+            if k < 0:
                 ok = False
                 break
             i += 1
@@ -170,6 +165,17 @@ def usable(size: int) -> bool:
     return _jit.ENABLED and (size >= SCAN_MIN_BYTES or _jit._BUILT)
 
 
+def _letters(word_letters: str) -> np.ndarray:
+    table = np.full(256, -1, dtype=np.int8)
+    for k, c in enumerate(word_letters):
+        table[ord(c)] = table[ord(c.lower())] = k
+    return table
+
+
+_PLAIN_LETTERS = _letters("XYZF")
+_BODY_LETTERS = _letters("KXYZR")
+
+
 def scan(data: bytes):
     """The plain lines of ``data`` (a chunk's bytes, ASCII offsets = character offsets):
     ``(line_start, plain, word_start, code, value)`` - line ``l`` is ``data[line_start[l]:
@@ -177,7 +183,15 @@ def scan(data: bytes):
     1]]`` (X Y Z F G N = 0..5, :data:`nurbspost.gcode.runs._CODE`) with their ``value`` - or
     None where a plain line has a number this reading does not take exactly (see the module
     text)."""
-    ls, plain, ws, code, value, exact = _scan(np.frombuffer(data, dtype=np.uint8), _P10)
-    if not exact:
-        return None
-    return ls, plain, ws, code, value
+    got = _scan(np.frombuffer(data, dtype=np.uint8), _P10, _PLAIN_LETTERS, 5, 4)
+    return got[:5] if got[5] else None
+
+
+def scan_bodies(data: bytes):
+    """The G06.2 body lines of ``data`` as :func:`scan` gives plain lines: the grammar of
+    :data:`nurbspost.gcode.curve_runs.BODY_RUN`'s lines (optional blanks, an optional ``N``
+    word of digits, one or more words of K X Y Z R with a number, blanks, the line end),
+    codes K X Y Z R N = 0..5 (:data:`nurbspost.gcode.curve_runs._CODE`); None where a body
+    line has a number this reading does not take exactly."""
+    got = _scan(np.frombuffer(data, dtype=np.uint8), _P10, _BODY_LETTERS, 5, -1)
+    return got[:5] if got[5] else None

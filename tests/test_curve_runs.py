@@ -292,3 +292,46 @@ def test_opening_blocks_checked_without_their_words():
         text = "G21 G90 G94\nG01 X0 Y0 Z0 F500\n" + head + body
         with pytest.raises(InputError, match=f"^c.nc:3: unexpected word in G06.2 block: {letter}$"):
             list(read_blocks(split_lines(text), "c.nc"))
+
+
+@pytest.mark.parametrize("scan", [False, True])
+def test_the_compiled_body_scan_and_the_regex_give_the_same(scan, monkeypatch):
+    """Bodies found and read by the compiled scan (run_scan.scan_bodies) or by BODY_RUN and
+    fromstring: the line path's blocks either way (also with errors), and the very spans and
+    numbers on lines of every shape (CR, blanks, either case, signs, long numbers)."""
+    from nurbspost.gcode import run_scan
+
+    monkeypatch.setattr(run_scan, "usable", lambda size: scan)
+    rng = random.Random(21)
+    for errors in (False, True):
+        for _ in range(3):
+            _assert_same(_program(rng, errors=errors, curves=8), monkeypatch)
+    if not scan or not run_scan._jit.ENABLED:
+        return
+    body = ["K1 X2", "k1x2", " N12 K.5 X-1. Z+3", "K1\tX 2 ", "K1 X2\r", "K-0 R2", "n7k1",
+            "K1 X2 Y3 Z4 R.5", "K2"]
+    other = ["K1 X2\r\r", "K1 A2", "K1 X2 (c)", "", "K", "K1.2.3", "X1", "N K1", "G1 X1"]
+    long = ["K1 X" + "9" * 17, "K0." + "1" * 25]
+    found = 0
+    for k in range(60):
+        shapes = body * 4 + other + (long if k % 10 == 0 else [])
+        lines = [rng.choice(shapes) for _ in range(rng.randint(1, 40))]
+        text = "\n".join(lines) + rng.choice(["", "\n"])
+        got = curve_runs._scanned(text)
+        spans = [m.span() for m in curve_runs.BODY_RUN.finditer(text)]
+        spans = [(a, b) for a, b in spans if text.count("\n", a, b) >= curve_runs.MIN_BODY]
+        if got is None:                 # a number of many digits: left to the regex
+            assert "9" * 17 in text or "1" * 25 in text
+            continue
+        assert got[0] == spans, text
+        found += len(spans)
+        if spans:
+            a = curve_runs._Bodies(text, spans, frozenset({7.0}))
+            b = curve_runs._Bodies(text, spans, frozenset({7.0}), got[1])
+            for name in ("m", "f", "closing_run", "first_bad", "first_dec", "first_r",
+                         "row0", "s0l", "ends_l"):
+                assert getattr(a, name) == getattr(b, name), name
+            for name in ("K", "R", "P", "nan"):
+                x, y = getattr(a, name), getattr(b, name)
+                assert x.tobytes() == y.tobytes(), name
+    assert found > 60
