@@ -471,10 +471,13 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
     ia, ib = anchors(original, fitted)
     so, sf = original.cum_length, fitted.cum_length
     io = np.flatnonzero(original.node)
-    pts = original.verts[io]
+    if len(io) == len(original):        # every vertex an element end (straight moves)
+        pts, s_pts = original.verts, so
+    else:
+        pts, s_pts = original.verts[io], so[io]
 
     def part_a():
-        return point_deviation(pts, so[io], fitted, so, sf, ia, ib, tol)
+        return point_deviation(pts, s_pts, fitted, so, sf, ia, ib, tol)
 
     if beside is None or not _banded(fitted, original):
         d_a, n_glob = part_a()
