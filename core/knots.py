@@ -120,10 +120,14 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
         # a violating point inside an interval marks it; one that is a feature marks both
         # intervals it bounds; a violating segment marks the interval that holds it
         last = len(f) - 2
-        right = np.clip(np.searchsorted(f, bad_pts, side="right") - 1, 0, last)
-        left = np.clip(np.searchsorted(f, bad_pts, side="left") - 1, 0, last)
-        seg = np.clip(np.searchsorted(f, bad_seg, side="right") - 1, 0, last)
-        violating = np.unique(np.concatenate([right, left, seg]))
+        right = np.minimum(np.maximum(np.searchsorted(f, bad_pts, side="right") - 1, 0), last)
+        left = np.minimum(np.maximum(np.searchsorted(f, bad_pts, side="left") - 1, 0), last)
+        seg = np.minimum(np.maximum(np.searchsorted(f, bad_seg, side="right") - 1, 0), last)
+        marked = np.zeros(last + 1, dtype=bool)  # the intervals marked, in order
+        marked[right] = True
+        marked[left] = True
+        marked[seg] = True
+        violating = np.flatnonzero(marked)
         interval = violating
         if spill_ratio is not None and guarded and violating.size > 1:
             if creases is None:
@@ -136,7 +140,9 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
                 # a crease interval that can still be split (two segments or more)
                 crease = ((creases[f[1:] + 1] - creases[f[:-1]]) > 0) & (np.diff(f) >= 2)
                 pull = np.where(crease, excess, 0.0)
-                beside = np.maximum(np.r_[0.0, pull[:-1]], np.r_[pull[1:], 0.0])
+                beside = np.zeros_like(pull)
+                beside[1:] = pull[:-1]
+                np.maximum(beside[:-1], pull[1:], out=beside[:-1])
                 interval = violating[spill_ratio * excess[violating] >= beside[violating]]
                 deferred = deferred or interval.size < violating.size
         chosen = _median_splits(f, interval)
@@ -145,7 +151,7 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
         if chosen.size == 0 and deferred:
             beside = np.setdiff1d(np.clip(np.r_[violating - 1, violating + 1], 0, last), violating)
             chosen = _median_splits(f, beside)
-        grown = np.union1d(f, chosen)
+        grown = np.sort(np.concatenate([f, chosen]))  # medians lie strictly inside: no repeats
         if chosen.size == 0 or len(grown) + 2 > m - 1:
             return None
         try:
@@ -157,9 +163,17 @@ def refine_by_median(prob: _RegionProblem, features, max_iter: int = 40,
 
 
 def _interior_knots(curve: NurbsCurve) -> np.ndarray:
-    """The distinct interior knots of ``curve``, sorted."""
-    a, b = curve.domain
-    return np.unique(curve.knots[(curve.knots > a) & (curve.knots < b)])
+    """The distinct interior knots of ``curve``, sorted (``np.unique`` of them: the knot
+    vector is sorted already, so the distinct ones are those that differ from the one before)."""
+    k = curve.knots
+    p = curve.degree
+    inner = k[(k > k[p]) & (k < k[-p - 1])]
+    if inner.size > 1:
+        first = np.empty(inner.size, dtype=bool)
+        first[0] = True
+        np.not_equal(inner[1:], inner[:-1], out=first[1:])
+        inner = inner[first]
+    return inner
 
 
 def _median_splits(f, interval):
@@ -182,14 +196,15 @@ def knot_significance(curve: NurbsCurve):
     other (small jump) changes the curve by about this much (up to a constant): the
     candidates of knot removal, least significant first."""
     a, b = curve.domain
-    t = np.unique(curve.knots[(curve.knots > a) & (curve.knots < b)])
+    t = _interior_knots(curve)
     if t.size == 0:
         return t, np.zeros(0)
     edges = np.concatenate([[a], t, [b]])
     mids = 0.5 * (edges[:-1] + edges[1:])
     d3 = curve(mids, 3)
-    jump = np.linalg.norm(np.diff(d3, axis=0), axis=1)
-    h = np.diff(edges)
+    step = d3[1:] - d3[:-1]
+    jump = np.sqrt(np.add.reduce(step * step, axis=1))  # np.linalg.norm's operations
+    h = edges[1:] - edges[:-1]
     return t, jump * (h[:-1] + h[1:]) ** 3
 
 
@@ -274,7 +289,9 @@ def remove_knots(prob: _RegionProblem, written: NurbsCurve, max_rounds: int = 16
         order = np.argsort(sig, kind="stable")
 
         def attempt(drop):
-            knots = np.sort(np.delete(t, drop))
+            keep_knot = np.ones(t.size, dtype=bool)
+            keep_knot[drop] = False
+            knots = t[keep_knot]  # t sorted and distinct: so are these
             key = knots.tobytes()  # t: the written knots, exact; one subset, one key
             if key in failed:  # the same refit and verdict as before
                 return None
@@ -359,14 +376,15 @@ def equidistributed_knots(curve: NurbsCurve, n_interior: int, floor: float = 0.0
     True
     """
     a, b = curve.domain
-    t = np.unique(curve.knots[(curve.knots > a) & (curve.knots < b)])
+    t = _interior_knots(curve)
     if n_interior <= 0 or t.size == 0:
         return np.zeros(0)
     edges = np.concatenate([[a], t, [b]])
-    h = np.diff(edges)
+    h = edges[1:] - edges[:-1]
     d3 = curve(0.5 * (edges[:-1] + edges[1:]), 3)
-    at_knot = np.linalg.norm(np.diff(d3, axis=0), axis=1) / (0.5 * (h[:-1] + h[1:]))
-    per_span = 0.5 * (np.r_[at_knot[0], at_knot] + np.r_[at_knot, at_knot[-1]])
+    step = d3[1:] - d3[:-1]
+    at_knot = np.sqrt(np.add.reduce(step * step, axis=1)) / (0.5 * (h[:-1] + h[1:]))
+    per_span = 0.5 * (np.concatenate([at_knot[:1], at_knot]) + np.concatenate([at_knot, at_knot[-1:]]))
     q = per_span ** 0.25
     q = np.maximum(q, floor * max(float(q.mean()), 1e-300))
     cum = np.concatenate([[0.0], np.cumsum(q * h)])
@@ -522,8 +540,7 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
     anchors = np.asarray(anchors, dtype=float)
     current, removed = written, 0
     while True:
-        a, b = current.domain
-        k = int(np.unique(current.knots[(current.knots > a) & (current.knots < b)]).size)
+        k = int(_interior_knots(current).size)
         if k < max(1, min_knots):
             break
         won = None
