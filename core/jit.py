@@ -48,6 +48,14 @@ def set_enabled(on: bool) -> bool:
 _INLINE = set()
 _MODULES = []   # names of the modules whose globals hold kernels (placeholders until built)
 _BUILT = False
+_BEFORE = []    # callables run once numba is imported, before the first kernel is compiled
+
+
+def before_build(fn) -> None:
+    """Have :func:`build` call ``fn()`` once, after importing numba and before compiling:
+    a kernel module defines its numba intrinsics there (importing numba at module import
+    would cost every command that never fits)."""
+    _BEFORE.append(fn)
 
 
 class _Lazy:
@@ -98,6 +106,8 @@ def build() -> None:
             for v in lazy.values():
                 v.compiled = v.py_func
         else:
+            while _BEFORE:
+                _BEFORE.pop(0)()
             for v in lazy.values():
                 v.compiled = numba.njit(cache=True, nogil=True, error_model="numpy",
                                         inline="always" if v.__name__ in _INLINE

@@ -220,6 +220,14 @@ def _between_reference(prob: _RegionProblem):
 
 
 def _between_reference_of(prob: _RegionProblem):
+    if kernels.ENABLED and kernels.GBSV:  # interpolant and points in one call, the same floats
+        u, q = prob.u, prob.points
+        if (u.dtype == np.float64 and u.ndim == 1 and q.dtype == np.float64 and q.ndim == 2
+                and q.shape[0] == u.size >= 4 and 2 <= q.shape[1] <= kernels.MAX_DIM):
+            ok, us, pts, tangents = kernels.between_reference(
+                np.ascontiguousarray(u), np.ascontiguousarray(q), kernels.GBSV)
+            if ok:
+                return us, pts, tangents
     try:
         ref = interpolating_spline(prob.u, prob.points, DEGREE)
     except (ValueError, np.linalg.LinAlgError):

@@ -123,3 +123,13 @@ def test_between_reference_by_the_kernel_is_the_numpy_floats(both):
         assert len(on) == len(off) == 3 and on[0].size > 0
         for a, b in zip(on, off):
             assert a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def test_between_reference_leaves_what_it_cannot_solve_to_the_numpy_code(both):
+    p = np.c_[np.arange(8.0), np.sin(np.arange(8.0))]
+    for u in (np.r_[0.0, 1, 2, 2, 4, 5, 6, 7],          # a repeated parameter
+              np.r_[0.0, 1, 2, 3, np.nan, 5, 6, 7]):    # not finite
+        prob = _RegionProblem(p, p, u, 0.005, None, np.zeros(0, dtype=np.int64), None)
+        on, off = both(lambda: _between_reference_of(prob))
+        assert on is None and off is None
+    assert kernels.GBSV  # scipy's dgbsv was found: the one-call path was the one compared
