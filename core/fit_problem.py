@@ -366,13 +366,17 @@ def _fit_compiled(prob: _RegionProblem, interior_knots) -> NurbsCurve | None:
     curve = memo.get(key)
     if curve is not None:
         return curve
-    try:
-        with np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore"):
-            sol = _solve_gufunc(K, rhs, signature="dd->d")  # np.linalg.solve's call
-    except FloatingPointError:  # np.linalg.solve's LinAlgError (a singular matrix)
-        raise lsq.SchoenbergWhitneyError(-1, t[0], t[-1]) from None
-    verdict, V, H, tq, Vq, Hq, writable = kernels.refit_finish(
-        K, rhs, sol, prob.u, prob.targets, t, kf, cf, unit)
+    if kernels.GESV:  # numpy's own dgesv from the kernel, then the finish: one call
+        verdict, V, H, tq, Vq, Hq, writable = kernels.refit_solve_finish(
+            K, rhs, prob.u, prob.targets, t, kf, cf, unit, kernels.GESV)
+    else:
+        try:
+            with np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore"):
+                sol = _solve_gufunc(K, rhs, signature="dd->d")  # np.linalg.solve's call
+        except FloatingPointError:  # np.linalg.solve's LinAlgError (a singular matrix)
+            raise lsq.SchoenbergWhitneyError(-1, t[0], t[-1]) from None
+        verdict, V, H, tq, Vq, Hq, writable = kernels.refit_finish(
+            K, rhs, sol, prob.u, prob.targets, t, kf, cf, unit)
     if verdict:
         if verdict == kernels.REFIT_SINGULAR:
             raise lsq.SchoenbergWhitneyError(-1, t[0], t[-1])

@@ -49,7 +49,7 @@ from .kernels_lsq import (REFIT_NUMPY, REFIT_OK, REFIT_SINGULAR, lsq_kkt, refit_
 from .kernels_band import (BAND_FAIL, BAND_NUMPY, BAND_PASS, band_finish, band_pilot,  # noqa: E402
                            band_samples, band_verdict)
 from .kernels_guards import guards_bound  # noqa: E402
-from .kernels_lapack import GBSV, between_reference  # noqa: E402
+from .kernels_lapack import GBSV, GESV, between_reference, refit_solve_finish, solve  # noqa: E402
 from .kernels_points import noise_median, three_point_radius, turn_parts  # noqa: E402
 from .kernels_features import FEATURES_NUMPY, FEATURES_OK, feature_set, inflections, maxima, valid_points  # noqa: E402
 
@@ -60,4 +60,5 @@ __all__ = ["ENABLED", "MAX_DIM", "curvature_parts", "evaluate", "foot_points", "
            "refit_finish", "REFIT_OK", "REFIT_NUMPY", "REFIT_SINGULAR", "band_finish",
            "band_pilot", "band_samples", "band_verdict", "BAND_PASS", "BAND_FAIL", "BAND_NUMPY", "guards_bound",
            "three_point_radius", "FEATURES_OK", "FEATURES_NUMPY", "feature_set", "inflections",
-           "maxima", "valid_points", "turn_parts", "noise_median", "between_points", "GBSV", "between_reference"]
+           "maxima", "valid_points", "turn_parts", "noise_median", "between_points", "GBSV", "GESV", "between_reference",
+           "refit_solve_finish", "solve"]

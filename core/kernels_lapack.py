@@ -5,6 +5,9 @@ calls, by their addresses, so the same floats.
   ``get_lapack_funcs("gbsv")`` wrapper ``make_interp_spline`` solves with), for
   :func:`between_reference`: knot removal's interpolant and its points between the cutter
   points in one call.
+- ``dgesv`` of numpy's LAPACK (the routine ``np.linalg.solve``'s gufunc calls, on the same
+  column-major copies), for :func:`refit_solve_finish`: a refit's solve and its finish in
+  one call.
 
 A routine is called through an address handed in as an integer (:func:`_call10`, an
 intrinsic that casts it to a function pointer), not through a ctypes global: the kernels
@@ -19,6 +22,7 @@ import numpy as np
 
 from . import jit as _jit
 from .jit import jit
+from .kernels_lsq import REFIT_SINGULAR, refit_finish
 from .kernels_spline import _de_boor, _eval_point, _find_interval
 
 
@@ -57,6 +61,23 @@ GBSV = _gbsv_address()
 """Address of scipy's ``dgbsv`` (32-bit integers), 0 if not found."""
 
 
+def _gesv_address():
+    """Address of the ``dgesv`` numpy's ``np.linalg.solve`` calls: ``scipy_dgesv_64_``
+    (64-bit integers) of the OpenBLAS numpy's wheels bundle, looked up from numpy's own
+    ``_umath_linalg`` (its dependencies: the routine it is linked to); 0 for any other
+    build (the gufunc is then called as before)."""
+    try:
+        from numpy.linalg import _umath_linalg
+        lib = ctypes.CDLL(_umath_linalg.__file__)
+        return int(ctypes.cast(lib.scipy_dgesv_64_, ctypes.c_void_p).value or 0)
+    except Exception:  # noqa: BLE001 - another numpy build
+        return 0
+
+
+GESV = _gesv_address()
+"""Address of numpy's ``dgesv`` (64-bit integers), 0 if not found."""
+
+
 def _call10(fn, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9):  # pragma: no cover - replaced
     """``fn(a0, ..., a9)``: a void C function of ten pointers (compiled code only; replaced
     by a numba intrinsic when the kernels are built)."""
@@ -81,7 +102,25 @@ def _install():
             return context.get_dummy_value()
         return sig, codegen
 
+    @intrinsic
+    def call8(typingctx, fn, a0, a1, a2, a3, a4, a5, a6, a7):
+        sig = types.void(types.int64, *([types.int64] * 8))
+
+        def codegen(context, builder, signature, args):
+            ptr = ir.IntType(8).as_pointer()
+            fnty = ir.FunctionType(ir.VoidType(), [ptr] * 8)
+            f = builder.inttoptr(args[0], fnty.as_pointer())
+            builder.call(f, [builder.inttoptr(a, ptr) for a in args[1:]])
+            return context.get_dummy_value()
+        return sig, codegen
+
     globals()["_call10"] = call10
+    globals()["_call8"] = call8
+
+
+def _call8(fn, a0, a1, a2, a3, a4, a5, a6, a7):  # pragma: no cover - replaced
+    """``fn(a0, ..., a7)`` (compiled code only, as :func:`_call10`)."""
+    raise RuntimeError("_call8 runs only inside compiled kernels")
 
 
 _jit.before_build(_install)
@@ -185,3 +224,44 @@ def between_reference(u, q, gbsv):
     for j in range(r):
         out[j] = us[keep[j]]
     return True, out, p0[:r].copy(), tan[:r].copy()
+
+
+@jit
+def solve(K, rhs, gesv):
+    """``np.linalg.solve(K, rhs)`` as numpy's gufunc does it: ``K`` and ``rhs`` copied to
+    column-major order, numpy's ``dgesv`` at address ``gesv``. Returns ``(ok, sol)``;
+    ``ok`` False (a nonzero ``info``) where numpy raises ``LinAlgError``."""
+    nk, d = rhs.shape
+    a = np.empty((nk, nk))  # a[c, r] = K[r, c]: K in Fortran order
+    for r in range(nk):
+        for c in range(nk):
+            a[c, r] = K[r, c]
+    b = np.empty((d, nk))
+    for i in range(nk):
+        for j in range(d):
+            b[j, i] = rhs[i, j]
+    ints = np.empty(3, dtype=np.int64)  # n, nrhs, info; lda = ldb = n
+    ints[0] = nk
+    ints[1] = d
+    ints[2] = 0
+    ipiv = np.empty(max(nk, 1), dtype=np.int64)
+    base = ints.ctypes.data
+    _call8(gesv, base, base + 8, a.ctypes.data, base, ipiv.ctypes.data, b.ctypes.data, base,
+           base + 16)
+    sol = np.empty((nk, d))
+    for i in range(nk):
+        for j in range(d):
+            sol[i, j] = b[j, i]
+    return ints[2] == 0, sol
+
+
+@jit
+def refit_solve_finish(K, rhs, u, q, t, kf, cf, unit, gesv):
+    """:func:`solve`, then :func:`~nurbspost.core.kernels_lsq.refit_finish`: its tuple, or
+    :data:`~nurbspost.core.kernels_lsq.REFIT_SINGULAR` where numpy's solve would raise
+    ``LinAlgError`` (the caller raises as the numpy code does)."""
+    ok, sol = solve(K, rhs, gesv)
+    if not ok:
+        none = np.empty((0, rhs.shape[1]))
+        return REFIT_SINGULAR, none, none, t, none, none, False
+    return refit_finish(K, rhs, sol, u, q, t, kf, cf, unit)

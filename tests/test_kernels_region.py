@@ -133,3 +133,29 @@ def test_between_reference_leaves_what_it_cannot_solve_to_the_numpy_code(both):
         on, off = both(lambda: _between_reference_of(prob))
         assert on is None and off is None
     assert kernels.GBSV  # scipy's dgbsv was found: the one-call path was the one compared
+
+
+def test_solve_is_numpys_solve_bit_for_bit():
+    from nurbspost.core.fit_problem import _solve_gufunc
+    assert kernels.GESV  # numpy's dgesv was found: the refits take it
+    rng = np.random.default_rng(14)
+    singular = 0
+    for trial in range(300):
+        n = int(rng.integers(1, 121))
+        d = int(rng.integers(1, 5))
+        K = rng.normal(size=(n, n))
+        K = K + K.T if trial % 2 else K
+        if trial % 5 == 0:
+            K[n // 2] = 0.0  # a zero row: singular
+        rhs = rng.normal(size=(n, d)) * 10 ** rng.uniform(-3, 3)
+        try:
+            with np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore"):
+                ref = _solve_gufunc(K, rhs, signature="dd->d")
+        except FloatingPointError:
+            ref = None
+        ok, sol = kernels.solve(K, rhs, kernels.GESV)
+        assert ok == (ref is not None), trial
+        singular += not ok
+        if ok:
+            assert sol.tobytes() == ref.tobytes(), trial
+    assert 40 < singular < 100
