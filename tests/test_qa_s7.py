@@ -63,3 +63,26 @@ def test_a_fanuc_dwell_x_is_no_move(tmp_path, relative):
     for first, last in ends:
         assert first in true_points, first
         assert last in true_points, last
+
+
+@pytest.mark.parametrize("word", ["Z-#101", "Z-[#101]", "Z+#101", "Z-#<_depth>"])
+def test_a_signed_macro_value_is_read_not_refused(tmp_path, word):
+    """08:05 qa FINDING s7-2: ``G1 Z-#101 F300.`` (Fanuc macro B and LinuxCNC both run it:
+    rs274 gives STRAIGHT_FEED(.., -0.5)) was refused with 'Z word without a number', so the
+    whole program went unfitted. The line is kept as written and the chain after it (whose
+    every line states X and Y) is still fitted; the line after it stays G01 (Z unknown there is
+    not moved, X and Y are restated)."""
+    x = np.linspace(0, 30, 301)
+    chain = [f"G1 X{a:.3f} Y{4 * np.sin(a / 5):.3f}" + (" F1500." if i == 0 else "")
+             for i, a in enumerate(x)]
+    lines = ["G21 G90 G94", "#101=0.5", "#<_depth>=0.5", "G0 X0. Y0. Z1.",
+             f"G1 {word} F300."] + chain + ["G0 Z5.", "M30"]
+    src = tmp_path / "m.nc"
+    src.write_text("\n".join(lines) + "\n")
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q"])
+    assert r.exit_code == 0, r.output
+    got = r.output.splitlines()
+    assert got[:5] == lines[:5]                       # the macro lines, byte for byte, in order
+    assert got[-2:] == lines[-2:]
+    assert any(s.startswith("G06.2") for s in got)    # the chain after it is fitted
+    assert len(got) < len(lines) // 2
