@@ -86,3 +86,79 @@ def test_a_signed_macro_value_is_read_not_refused(tmp_path, word):
     assert got[-2:] == lines[-2:]
     assert any(s.startswith("G06.2") for s in got)    # the chain after it is fitted
     assert len(got) < len(lines) // 2
+
+
+def _sub_program(pre, post):
+    """A main program calling O1000 (kept after M30: an R10 arc of 120 chords) under ``pre``."""
+    lines = ["%", "O0001", "G21 G90 G17 G94", "G0 X0. Y0. Z5."] + pre + ["M98 P1000"] + post
+    lines += ["G0 Z50.", "M30", "O1000 (SUB)", "G90 G0 X10. Y0. Z1.", "G1 Z-0.5 F300."]
+    for i in range(1, 121):
+        t = i * np.pi / 240
+        lines.append(f"G1 X{10 * np.cos(t):.3f} Y{10 * np.sin(t):.3f}" + (" F1200." if i == 1 else ""))
+    return lines + ["G0 Z5.", "M99", "%"]
+
+
+@pytest.mark.parametrize("pre,post,fitted", [([], [], True),
+                                             (["G51 X0. Y0. P3."], ["G50"], False),
+                                             (["G51 X0. Y0. I2. J1. K1."], ["G50"], False),
+                                             (["G16"], ["G15"], False),
+                                             (["G68 X0. Y0. R30."], ["G69"], True)])
+def test_a_subprogram_called_under_scaling_is_not_fitted(tmp_path, pre, post, fitted):
+    """08:20 qa FINDING s7-3: a subprogram body kept after M30 was fitted though its only call
+    ran it under ``G51 X0. Y0. P3.``: the control scales the curve, and its 3.86 um (program
+    space) became 11.58 um > tol at the machine; under G16 its X/Y are radius and angle. The
+    body stays as written under a transform that does not keep distances; a plain call and a
+    rotation (rigid) still get it fitted."""
+    lines = _sub_program(pre, post)
+    src = tmp_path / "s.nc"
+    src.write_text("\n".join(lines) + "\n")
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q"])
+    assert r.exit_code == 0, r.output
+    got = r.output.splitlines()
+    if fitted:
+        assert any(s.startswith("G06.2") for s in got) and len(got) < len(lines) // 2
+    else:
+        assert got == lines
+
+
+def _arc_chain(first_extra):
+    t = np.linspace(0, np.pi / 2, 81)
+    return [f"G1 X{20 * np.cos(a):.3f} Y{20 * np.sin(a):.3f}" + (first_extra if i == 1 else "")
+            for i, a in enumerate(t) if i]
+
+
+@pytest.mark.parametrize("word", ["F#1", "F[#1*2]", "F#<_f>"])
+@pytest.mark.parametrize("alone", [False, True])
+def test_a_feed_from_a_parameter_is_not_replaced_by_the_old_feed(tmp_path, word, alone):
+    """08:30 qa FINDING s7-4: after ``G1 X.. Y.. F#1`` (#1=1500.) the curves of the chain were
+    written with the feed before it (``F500.``): LinuxCNC runs 1500 there. No curve may state
+    a feed the control is not at; the same program with a literal ``F1500.`` is fitted at 1500."""
+    head = ["G21 G90 G17 G94", "#1=1500.", "#<_f>=1500.", "G0 X20. Y0. Z1.", "G1 Z0. F500."]
+    for w, literal in ((word, False), ("F1500.", True)):
+        body = ([w] + _arc_chain("")) if alone else _arc_chain(" " + w)
+        lines = head + body + ["G0 Z5.", "M30"]
+        src = tmp_path / "f.nc"
+        src.write_text("\n".join(lines) + "\n")
+        r = CliRunner().invoke(cli, ["fit", str(src), "-q"])
+        assert r.exit_code == 0, r.output
+        curves = [s for s in r.output.splitlines() if s.startswith("G06.2")]
+        if literal:
+            assert curves and all(s.endswith("F1500.") for s in curves[:1])
+        else:
+            assert not any(re.search(r"F500\.?$", s) for s in curves), curves
+
+
+@pytest.mark.parametrize("g", ["G#1", "G[#1]"])
+def test_a_motion_code_from_a_parameter_is_not_taken_for_g1(tmp_path, g):
+    """08:31 qa FINDING s7-5: ``G#1 X.. Y..`` with #1=0 and 78 lines ``X.. Y..`` after it (rapids
+    at the control: LinuxCNC ran 82 rapids) were fitted into one feed curve at F500. With the
+    motion mode unknown nothing is fitted: the program comes out byte for byte."""
+    lines = ["G21 G90 G17 G94", "#1=0", "G0 X20. Y0. Z1.", "G1 Z0. F500."]
+    chain = [s.replace("G1 ", "") for s in _arc_chain("")]
+    lines += [f"{g} {chain[0]}"] + chain[1:] + ["G0 Z5.", "M30"]
+    src = tmp_path / "g.nc"
+    src.write_text("\n".join(lines) + "\n")
+    for fmt in ("g06.2", "g5.2"):
+        r = CliRunner().invoke(cli, ["fit", str(src), "-q", "--format", fmt])
+        assert r.exit_code == 0, r.output
+        assert r.output.splitlines() == lines
