@@ -81,3 +81,27 @@ def test_crease_rule_changes_nothing_without_creases():
     new = refine_by_median(_problem(pts), ends)
     assert np.array_equal(old[2], new[2])
     assert np.array_equal(old[0].control_points, new[0].control_points)
+
+
+def test_guards_only_where_they_decide(monkeypatch):
+    # a smooth wave (no crease): the first fits violate at points in every interval, where the
+    # guards cannot change which intervals split; they are computed in the later rounds only
+    x = np.arange(300) * 0.05
+    pts = np.round(np.c_[x, 0.8 * np.sin(x / 1.1), 0.2 * np.cos(x / 0.7)], 3)
+    assert not crease_points(pts).any()
+    prob = _problem(pts)
+    calls = {"guards": 0}
+    guards = type(prob).guards
+
+    def counted(self, written, u_foot):
+        calls["guards"] += 1
+        return guards(self, written, u_foot)
+
+    monkeypatch.setattr(type(prob), "guards", counted)
+    res = refine_by_median(prob, np.array([0, len(pts) - 1]))
+    assert res is not None
+    written, err, f, rounds = res
+    assert 1 <= calls["guards"] < rounds
+    # the curve it returns was judged by every promise
+    calls["guards"] = 0
+    assert err <= prob.tol and prob._written_passes(written, prob.tol) and calls["guards"] == 1
