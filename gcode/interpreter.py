@@ -27,6 +27,10 @@ from .tokens import (_AXIS, _FAST_TOKEN, _G, _G_CANON, _LETTER_INFO, _LETTERS, _
                      _canon, _careful_tokens, _Tokens, _words_of)
 
 _CURVE_PARAMS = frozenset("KRN")
+_OPENING_PARAMS = frozenset("PKRFN")
+FAST_OPENINGS = True
+"""Read a plain ``G06.2 P.. K.. X.. F..`` opening without the general path (the same block:
+:meth:`_Interpreter._curve_opening`; the tests compare both)."""
 
 
 class _Interpreter(MotionMixin, GeneralPathMixin):
@@ -60,6 +64,23 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
 
     def error(self, line_no, msg):
         return InputError(self.filename, line_no, msg)
+
+    def _curve_opening(self, idx, line_no, text_i, state, params, axes, gcodes, cur, known):
+        """What :meth:`_slow_block` does with a block of only ``G6.2`` and P K R F N and axis
+        words: the feed, the motion mode, then :meth:`G062Curve.start` (the block's words
+        built lazily)."""
+        ns = state.copy()
+        f_word = None
+        if params is not None and "F" in params:
+            f_word = feed_value(params["F"], ns.feed_mode, 25.4 if ns.units == "G20" else 1.0,
+                                self.filename, line_no)
+            ns.feed = f_word
+        ns.motion = self.last_basic = "G6.2"
+        self.cycle_initial = self.cycle_r = None
+        tk = _Tokens()
+        tk.gcodes, tk.params, tk.axes = gcodes, params, axes
+        return G062Curve.start(self, idx, line_no, text_i, None, (), ns, tk, cur, known, cur,
+                               f_word)
 
     # -- main loop -------------------------------------------------------------------------
     def run(self, text: str) -> list:
@@ -219,6 +240,21 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
                 # a G06.2 control point or closing knot: only K X Y Z A B C R N words
                 blk, cur, known = c.read(self, idx, line_no, text_i, None, (), state.copy(),
                                          params or {}, axes or {}, cur, known)
+                yield blk
+                if blk.state.position is not pos:
+                    pos = blk.state.position
+                    xyz = pos[:3]
+                state = blk.state
+                continue
+            if (c is None and bad is False and gcodes is not None and gcodes[0] == "G6.2"
+                    and len(gcodes) == 1 and mcodes is None and comments is None
+                    and FAST_OPENINGS and not undecided and not self.ended
+                    and (params is None or (_OPENING_PARAMS.issuperset(params)
+                                            and not (targets and is_target(params, targets))))
+                    and (getattr(self, "dialect", None) is None or self.dialect.bspline is None)):
+                # a plain G06.2 opening (every fitted curve has one)
+                blk, cur, known = self._curve_opening(idx, line_no, text_i, state, params,
+                                                      axes, gcodes, cur, known)
                 yield blk
                 if blk.state.position is not pos:
                     pos = blk.state.position

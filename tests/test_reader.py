@@ -468,6 +468,45 @@ def test_fanuc_dwell_x_is_a_time_not_a_move():
     assert xyz(b[1])[:2] == [1, 1] and math.isnan(xyz(b[1])[2])
 
 
+def _block_fields(b):
+    el = b.element
+    el = None if el is None else (type(el).__name__, np.asarray(getattr(el, "control_points", getattr(el, "p0", 0))).tobytes(),
+                                  np.asarray(getattr(el, "knots", 0)).tobytes())
+    return (b.index, b.line_no, b.text, tuple((w.letter, w.text, w.value) for w in b.words),
+            b.comments, repr(b.state), tuple(b.start), tuple(b.end), b.motion, el, b.fittable,
+            b.f_word)
+
+
+@pytest.mark.parametrize("units", ["G21", "G20"])
+def test_plain_g06_2_opening_fast_path_is_the_general_path(monkeypatch, units):
+    """Every fitted curve's opening block ``G06.2 P4 K0. X.. F..`` skips the general path
+    (interpreter.FAST_OPENINGS): the same blocks, curves, states and errors as through it."""
+    from nurbspost.gcode import interpreter
+
+    text = (f"{units} G90 G94\nG0 X1 Y2 Z3\nG1 X1 Y2 Z0 F100\n"
+            "N10 G06.2 P4 K0. X1. Y2. Z0. F250.\nK0. X2. Y3.\nK0. X3. Y3. R2.\nK0. X4. Y2.\n"
+            "K0.5 X5. Y2.\nK1.\nK1.\nK1.\nK1.\nG1 X6\nG06.2 K0 X6 Y2 Z0\nK0 X7 Y3\nK0 X8 Y3\n"
+            "K0 X9 Y2\nK1\nK1\nK1\nK1\nG6.2 P3 K0. X9 Y2 Z0 F300\nK0 X11 Y4\nK0 X12 Y2\n"
+            "K1\nK1\nK1\nM30\n")
+    taken = []
+    opening = interpreter._Interpreter._curve_opening
+    monkeypatch.setattr(interpreter._Interpreter, "_curve_opening",
+                        lambda self, *a: taken.append(a[1]) or opening(self, *a))
+    fast = [_block_fields(b) for b in rd(text).blocks]
+    assert taken == [4, 14, 22]                 # the three openings took the fast path
+    monkeypatch.setattr(interpreter, "FAST_OPENINGS", False)
+    assert [_block_fields(b) for b in rd(text).blocks] == fast
+    assert taken == [4, 14, 22]
+    for bad in ("G06.2 P4 X1 Y2 Z0\n", "G06.2 P1.5 K0 X1 Y2 Z0\n", "G91\nG06.2 P4 K0 X1\n"):
+        errs = []
+        for flag in (True, False):
+            monkeypatch.setattr(interpreter, "FAST_OPENINGS", flag)
+            with pytest.raises(InputError) as exc:
+                rd("G21 G90 G94\nG0 X1 Y2 Z0\nG1 X1 F100\n" + bad + "K1\nM30\n")
+            errs.append(str(exc.value))
+        assert errs[0] == errs[1]
+
+
 # ---------------------------------------------------------------------------------------------
 # fittable and chains
 # ---------------------------------------------------------------------------------------------
