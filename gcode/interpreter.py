@@ -233,6 +233,7 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
                 elif mode is None:
                     bad = None              # axis words without a motion mode: the error
             c = self.curve
+            blk = None
             if (c is not None and bad is False and type(c) is G062Curve and comments is None
                     and gcodes is None and mcodes is None
                     and (params is None or (_CURVE_PARAMS.issuperset(params)
@@ -240,13 +241,7 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
                 # a G06.2 control point or closing knot: only K X Y Z A B C R N words
                 blk, cur, known = c.read(self, idx, line_no, text_i, None, (), state.copy(),
                                          params or {}, axes or {}, cur, known)
-                yield blk
-                if blk.state.position is not pos:
-                    pos = blk.state.position
-                    xyz = pos[:3]
-                state = blk.state
-                continue
-            if (c is None and bad is False and gcodes is not None and gcodes[0] == "G6.2"
+            elif (c is None and bad is False and gcodes is not None and gcodes[0] == "G6.2"
                     and len(gcodes) == 1 and mcodes is None and comments is None
                     and FAST_OPENINGS and not undecided and not self.ended
                     and (params is None or (_OPENING_PARAMS.issuperset(params)
@@ -255,13 +250,7 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
                 # a plain G06.2 opening (every fitted curve has one)
                 blk, cur, known = self._curve_opening(idx, line_no, text_i, state, params,
                                                       axes, gcodes, cur, known)
-                yield blk
-                if blk.state.position is not pos:
-                    pos = blk.state.position
-                    xyz = pos[:3]
-                state = blk.state
-                continue
-            if (bad is not False or mcodes is not None or state.motion not in FAST_MODES
+            elif (bad is not False or mcodes is not None or state.motion not in FAST_MODES
                     or (gcodes is not None and (len(gcodes) != 1 or gcodes[0] not in FAST_MODES))
                     or undecided or (params is not None and (
                         "O" in params or "L" in params
@@ -280,6 +269,7 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
                     if self.curve is not None:      # a curve reads the block's words
                         tk.words = _words_of(toks)
                 blk, cur, known = slow(idx, line_no, text_i, raw, state, cur, known, tk)
+            if blk is not None:
                 yield blk
                 if blk.state.position is not pos:
                     pos = blk.state.position
