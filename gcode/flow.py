@@ -135,9 +135,9 @@ def subprogram_start(it) -> None:
     states them). A transform that does not keep distances (scaling G51, polar G16,
     diameter G7, a modal macro call) active at any call read so far is undecided too: the body
     may run under it, so nothing in it is fitted until it states that group's mode (``G50``,
-    ``G15``, ``G8``; a modal macro call never: G67 is not read). Units, plane and feed mode are taken from the main program's end (the
-    assumption: a program's subprograms run in its units and plane; a body in G93 is never
-    fitted anyway). Lines after the end stay leniently read (a malformed one is kept as
+    ``G15``, ``G8``; a modal macro call never: G67 is not read). Units, plane and feed mode
+    are taken from the main program's end (the assumption: a program's subprograms run in its
+    units and plane; a body in G93 is never fitted anyway). Lines after the end stay leniently read (a malformed one is kept as
     written, as before)."""
     it.ended = False
     it.after_end = True

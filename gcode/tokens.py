@@ -164,7 +164,7 @@ def _language_start(s: str, m) -> bool:
     after = s[m.end():m.end() + 1]
     if after in ('=', '"', '['):
         return True
-    j = m.end() + 1 if after in "+-" and after else m.end()   # Z-#101, X+[#1*2]
+    j = m.end() + 1 if after in ("+", "-") else m.end()   # Z-#101, X+[#1*2]
     return s[j:j + 1] == "[" or _VARIABLE.match(s, j) is not None
 
 
