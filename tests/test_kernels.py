@@ -216,12 +216,19 @@ def test_one_kernel_call_builds_every_kernel_in_every_module():
     assert isinstance(kernels_band._segdist, numba.core.registry.CPUDispatcher)
 
 
-def test_compiled_refit_is_the_numpy_refit(numpy_path):
+@pytest.mark.parametrize("gesv", [True, False])
+def test_compiled_refit_is_the_numpy_refit(numpy_path, monkeypatch, gesv):
     """_fit_with_knots by the kernels (knot rounding, KKT system, numpy's solve, residual test,
     end points, the writer's rounding kept with the curve) against the numpy code: the same
     knots and control points, rounded ones too, and the same errors; the compiled path
-    decides most refits itself (its verdicts are counted)."""
+    decides most refits itself (its verdicts are counted). Both with numpy's dgesv called
+    from the kernel and (a numpy build without it) through np.linalg.solve's gufunc."""
     from nurbspost.core import fit_problem
+
+    if gesv:
+        assert kernels.GESV
+    else:
+        monkeypatch.setattr(kernels, "GESV", 0)
     from nurbspost.core.lsq import SchoenbergWhitneyError
 
     def outcome(prob, knots):

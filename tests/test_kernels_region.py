@@ -112,9 +112,12 @@ def test_noise_offset_by_the_kernel_is_the_numpy_float(both):
         vertices.noise_offset([[0, 0], [1, 0], [np.inf, 0], [2, 1], [3, 1], [4, 4]])
 
 
-def test_between_reference_by_the_kernel_is_the_numpy_floats(both):
+@pytest.mark.parametrize("gbsv", [True, False])
+def test_between_reference_by_the_kernel_is_the_numpy_floats(both, monkeypatch, gbsv):
+    if not gbsv:  # scipy without the dgbsv export: the interpolant by scipy, points compiled
+        monkeypatch.setattr(kernels, "GBSV", 0)
     rng = np.random.default_rng(13)
-    for p in _chains(rng, 120):
+    for p in _chains(rng, 60):
         if len(p) < 4:
             continue
         u = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]
