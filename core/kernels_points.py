@@ -16,9 +16,14 @@ def three_point_radius(p):
     ``w = P_{i+1} - P_i`` (numpy's ``cross`` component by component, norms summed left to
     right as ``np.linalg.norm(.., axis=1)`` sums rows that short), ``inf`` at the ends and
     where ``|u x w|`` is not positive. Returns ``(radius, first)``: ``first`` the first
-    segment of zero length (the numpy code raises there), -1 if none."""
+    segment of zero length (the numpy code raises there), ``m`` if a coordinate is not
+    finite (the numpy code raises that), -1 if neither."""
     m, nd = p.shape
     out = np.full(m, np.inf)
+    for i in range(m):
+        for j in range(nd):
+            if not np.isfinite(p[i, j]):
+                return out, m
     for i in range(m - 1):
         acc = 0.0
         for j in range(nd):

@@ -83,11 +83,13 @@ def three_point_radius(points) -> np.ndarray:
     >>> three_point_radius([[1, 0], [0, 1], [-1, 0], [-2, -1]])
     array([inf,  1., inf, inf])
     """
+    if kernels.ENABLED:  # the same floats, one compiled pass (it checks what _as_points does)
+        q = points if isinstance(points, np.ndarray) else np.asarray(points, dtype=float)
+        if q.dtype == np.float64 and q.ndim == 2 and q.shape[1] in (2, 3) and q.shape[0] >= 2:
+            out, first = kernels.three_point_radius(np.ascontiguousarray(q))
+            if first < 0:
+                return out
     p = _as_points(points)
-    if kernels.ENABLED and p.dtype == np.float64:  # the same floats, one compiled pass
-        out, first = kernels.three_point_radius(np.ascontiguousarray(p))
-        if first < 0:
-            return out
     d = np.diff(p, axis=0)
     _check_distinct(p, np.linalg.norm(d, axis=1))
     out = np.full(p.shape[0], np.inf)

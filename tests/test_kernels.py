@@ -410,6 +410,12 @@ def test_three_point_radius_kernel_is_the_numpy_code(numpy_path):
             with pytest.raises(ValueError) as b:
                 numpy_path(lambda: three_point_radius(q))
             assert str(a.value) == str(b.value) and "coincide" in str(a.value)
+            q[m // 2, 0] = np.nan  # a coordinate not finite: the numpy code's error too
+            with pytest.raises(ValueError, match="not finite") as a:
+                three_point_radius(q)
+            with pytest.raises(ValueError) as b:
+                numpy_path(lambda: three_point_radius(q))
+            assert str(a.value) == str(b.value)
     assert checked > 30
     # exact collinearity and the ends: inf, as the numpy code has it
     line = np.c_[np.arange(6.0), 2 * np.arange(6.0), np.zeros(6)]
