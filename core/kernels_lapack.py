@@ -23,7 +23,7 @@ import numpy as np
 from . import jit as _jit
 from .jit import jit
 from .kernels_lsq import REFIT_SINGULAR, refit_finish
-from .kernels_spline import _de_boor, _eval_point, _find_interval
+from .kernels_spline import _combine4, _cubic_levels, _de_boor, _eval_point, _find_interval
 
 
 def _capsule_address(module, name, signature):
@@ -206,9 +206,12 @@ def between_reference(u, q, gbsv):
     for i in range(m):
         x = min(max(us[i], lo), hi)
         ell2 = _find_interval(t, 3, x, ell)
-        if ell2 >= 0:
+        if ell2 < 0:  # (x is clamped to the domain: not reached)
+            _eval_point(t, c, 3, x, 1, d, ell2, h, buf, 0)
+        else:  # C and C' from one pass of the levels (each _deBoor_D's operations)
             ell = ell2
-        _eval_point(t, c, 3, x, 1, d, ell2, h, buf, 0)
+            bb = _cubic_levels(t, ell, x)
+            _combine4(c, ell - 3, d, bb[4], bb[5], bb[6], bb[7], buf, 0)
         acc = 0.0
         for j in range(d):
             acc = buf[0, j] * buf[0, j] if j == 0 else acc + buf[0, j] * buf[0, j]
@@ -217,7 +220,10 @@ def between_reference(u, q, gbsv):
             continue
         for j in range(d):
             tan[r, j] = buf[0, j] / speed
-        _eval_point(t, c, 3, x, 0, d, ell2, h, p0, r)
+        if ell2 < 0:
+            _eval_point(t, c, 3, x, 0, d, ell2, h, p0, r)
+        else:
+            _combine4(c, ell - 3, d, bb[0], bb[1], bb[2], bb[3], p0, r)
         keep[r] = i
         r += 1
     out = np.empty(r)
