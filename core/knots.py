@@ -356,15 +356,12 @@ REDISTRIBUTE_TRIES = 3
 REDISTRIBUTE_ITERATE = 2.0
 """An equidistribution is re-estimated from a failed trial (:func:`redistribute_knots`) only
 when that trial stayed within this many times the between allowance of the reference."""
-REDISTRIBUTE_FREE_NEAR = 3.0
+REDISTRIBUTE_NEAR = 8.0
 """The free placement of :func:`redistribute_knots` (no knot kept at the feature points) is
 tried only when one of the anchored trials at that count stayed within this many times the
-between allowance of the reference: the two placements differ only in the few knots moved onto
-the features, which cannot close a gap larger than that (the ``k - 1`` knots are too few)."""
-REDISTRIBUTE_CURVATURE_NEAR = 6.0
-"""... and the curvature placements (:data:`CURVATURE_POWERS`) only when one of the de Boor
-trials (anchored or free) stayed within this many times the allowance: they lean the same number
-of knots toward the tight bends, which corrects a curve that came near, not a count too small."""
+between allowance of the reference, and the curvature placements (:data:`CURVATURE_POWERS`)
+only when one of the de Boor trials (anchored or free) did: the placements move the same
+``k - 1`` knots, which corrects a curve that came near, not a count too small."""
 REDISTRIBUTE_MIN_KNOTS = 3
 """Redistribution starts from this many interior knots or more (:func:`redistribute_knots`):
 from two to one (and one to none) it is the refinement's and knot removal's own question
@@ -534,14 +531,16 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
 
     Trials that stay far from the reference say the count is out of reach, not the placement:
     the free placement is tried only when an anchored trial stayed within
-    :data:`REDISTRIBUTE_FREE_NEAR` (3) times the between allowance, the curvature placements
-    only when a de Boor trial stayed within :data:`REDISTRIBUTE_CURVATURE_NEAR` (6) times it
-    (a trial the Schoenberg-Whitney condition refuses is far). Measured on the judging set
-    (bench_fit's 2x10^4- and 10^5-line rasters, bench/compare_methods.py --quick's golden and
-    synthetic paths, the corpus, qa's s3/s4/s5 programs): the same knots and control points bit
-    for bit, redistribution refits 10^5-line raster 1756 -> 1200, qa's programs 3242 -> 2870;
-    with 2 and 4 instead, one control point more on one program each (qa's powermill.nc, the
-    10^5-line raster).
+    :data:`REDISTRIBUTE_NEAR` (8) times the between allowance, the curvature placements only
+    when a de Boor trial did (a trial the Schoenberg-Whitney condition refuses is far).
+    Measured on the judging set (bench_fit's 2x10^4- and 10^5-line rasters,
+    bench/compare_methods.py --quick's golden and synthetic paths, the corpus, qa's s3/s4/s5
+    programs): the same knots and control points bit for bit, redistribution refits 10^5-line
+    raster 1756 -> 1453, qa's programs 3242 -> 2977. Tighter gates lost curves that won: with
+    3 for the free placement (6 for the curvature) a 161-point region of bench_fit's
+    10^6-line raster kept 13 control points instead of 12 (its anchored trial 5-8x off, the
+    free one nearer, the curvature placement the winner); with 2, one more on qa's
+    powermill.nc.
 
     Measured (bench/compare_methods.py --quick, 5 um, chord-error sampled at 10 um): helix
     0.156 -> 0.134 control points per point, clothoid 0.179 -> 0.139 (FITPACK ``splprep`` tuned
@@ -584,22 +583,16 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
             return trial, None, ok
 
         first = equidistributed_knots(current, k - 1)  # both placements start from it
-        near_free = near_curvature = False  # a de Boor trial came within the gates
+        near = False  # a de Boor trial came within REDISTRIBUTE_NEAR allowances
         for anchor in ((True, False) if anchors.size else (False,)):
-            if not anchor and anchors.size and not near_free:
+            if not anchor and anchors.size and not near:
                 break  # every anchored trial far off: the count, not the placement, is wrong
             source = current
             for i in range(tries):
                 knots = first if source is current else equidistributed_knots(source, k - 1)
                 trial, won, written_trial = judge(anchored(knots, anchors) if anchor else knots)
-                if won is None and written_trial is not None:  # how near did it come?
-                    if anchor and not near_free:
-                        near_free = _within_between(written_trial, between,
-                                                    REDISTRIBUTE_FREE_NEAR * prob.tol)
-                        near_curvature = near_curvature or near_free
-                    if not near_curvature:
-                        near_curvature = _within_between(written_trial, between,
-                                                         REDISTRIBUTE_CURVATURE_NEAR * prob.tol)
+                if won is None and written_trial is not None and not near:
+                    near = _within_between(written_trial, between, REDISTRIBUTE_NEAR * prob.tol)
                 if trial is None or won is not None:
                     break
                 # iterate only from a trial that came near: one that leaves the between
@@ -611,7 +604,7 @@ def redistribute_knots(prob: _RegionProblem, written: NurbsCurve, *, anchors=(),
                 source = trial
             if won is not None:
                 break
-        if won is None and near_curvature:
+        if won is None and near:
             samples = _curvature_samples(current)  # one sampling for every power
             for power in CURVATURE_POWERS:
                 _, won, _ = judge(curvature_knots(current, k - 1, power, samples=samples))

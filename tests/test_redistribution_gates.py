@@ -1,6 +1,6 @@
-"""Redistribution's gates (core/knots.py redistribute_knots, REDISTRIBUTE_FREE_NEAR and
-REDISTRIBUTE_CURVATURE_NEAR): a count whose anchored trials all stay far from the between
-reference is not tried freely, nor by the curvature placements."""
+"""Redistribution's gate (core/knots.py redistribute_knots, REDISTRIBUTE_NEAR): a count whose
+anchored trials all stay far from the between reference is not tried freely, nor by the
+curvature placements."""
 
 import numpy as np
 import pytest
@@ -55,27 +55,26 @@ def _first_ratio(prob, curve, anchors):
     return _between_ratio(prob, prob.quantizer.curve(knots._fit_with_knots(prob, first)))
 
 
-@pytest.mark.parametrize("n, y, tried", [
-    (120, 0.0, "anchored"),               # the anchored trial 12x the allowance off
-    (120, 3.0, "anchored+curvature"),     # 5.3x: not freely, by the curvature yes
+@pytest.mark.parametrize("n, y, far", [
+    (120, 0.0, True),     # the anchored trial 12x the allowance off
+    (120, 3.0, False),    # 5.3x: near enough, every placement tried as before
 ])
-def test_far_trials_skip_the_other_placements(monkeypatch, n, y, tried):
+def test_far_trials_skip_the_other_placements(monkeypatch, n, y, far):
     prob, curve, anchors = _removed(n, y)
     ratio = _first_ratio(prob, curve, anchors)
-    if tried == "anchored":
-        assert ratio > knots.REDISTRIBUTE_CURVATURE_NEAR
-    else:
-        assert knots.REDISTRIBUTE_FREE_NEAR < ratio <= knots.REDISTRIBUTE_CURVATURE_NEAR
+    assert (ratio > knots.REDISTRIBUTE_NEAR) == far
     count = _counting(monkeypatch)
     same, moved = knots.redistribute_knots(prob, curve, anchors=anchors)
     assert same is curve and moved == 0
-    curvature = len(knots.CURVATURE_POWERS) if "curvature" in tried else 0
-    assert count["curvature"] == curvature and count["refits"] == 1 + curvature
-    # without the gates (the rule before) the free placement is tried too, and fails as well
-    monkeypatch.setattr(knots, "REDISTRIBUTE_FREE_NEAR", np.inf)
-    monkeypatch.setattr(knots, "REDISTRIBUTE_CURVATURE_NEAR", np.inf)
+    gated = dict(count)
+    # without the gate (the rule before) the free and curvature placements are tried, and fail
+    monkeypatch.setattr(knots, "REDISTRIBUTE_NEAR", np.inf)
     count["refits"] = count["curvature"] = 0
     again, moved = knots.redistribute_knots(prob, curve, anchors=anchors)
     assert again is curve and moved == 0
     assert count["curvature"] == len(knots.CURVATURE_POWERS)
     assert count["refits"] >= 2 + len(knots.CURVATURE_POWERS)
+    if far:  # the anchored trial alone
+        assert gated == {"refits": 1, "curvature": 0}
+    else:
+        assert gated == count
