@@ -235,6 +235,8 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
         if st[:1].isdigit():          # Fanuc block delete levels /1../9
             st = st[1:]
         s = st
+    if st[:1] == ":" and st[1:2].isdigit():
+        s = "O" + st[1:]              # ISO code's program number :1000 is O1000
     if "=" in s:
         s = _ASSIGNED_NUMBER.sub(r"\1\2", s)
     if _EXTENDED.match(s) and not _TOKEN.match(s.lstrip()).group(2):

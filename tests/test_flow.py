@@ -280,6 +280,17 @@ def test_feed_or_g_code_from_a_parameter_is_undecided(tmp_path, line, restate):
         assert "G06.2" in _fit(tmp_path, again, "again.nc")
 
 
+def test_iso_colon_program_number_is_a_program_start(tmp_path):
+    """qa: ISO code writes the program number ``:1000`` for ``O1000``: read as a program start
+    (axes unanchored), not an error; the chain after it is fitted once anchored."""
+    text = ("%\n:1000 (PART)\nG21 G90 G94 G17\nG0 X20 Y0 Z5\nG1 X20 Y0 Z0 F300\n"
+            + "\n".join(_arc()) + "\nM30\n%\n")
+    out = _fit(tmp_path, text)
+    assert out.splitlines()[:2] == ["%", ":1000 (PART)"]
+    assert "G06.2" in out and verify_texts(text, out, TOL).ok
+    assert read_program(text).blocks[1].text == ":1000 (PART)\n"
+
+
 def _main_and_sub(body_head):
     return ("O2000\nG21 G90 G94 G17\nG0 X0 Y0 Z5\nM98 P2001\nG52 X40 Y0\nM98 P2001\nM30\n"
             "O2001 (SUB)\n" + body_head + "G1 X20 Y0 Z0 F300\n" + "\n".join(_arc())
