@@ -123,6 +123,7 @@ _EXTENDED = re.compile(r"\s*[A-Z_][A-Z0-9_]{3,}(?=[\s;]|$)")   # Klipper-style c
 _ASSIGNED_NUMBER = re.compile(
     r"(?<![A-Za-z0-9_.])([A-Za-z])\s*=\s*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+))(?=[\s;(]|$)")
 _STRING = re.compile(r'"[^"]*"?')
+_HEIDENHAIN = re.compile(r"(?:[0-9]+\s+)?BEGIN\s+PGM\b")         # 0 BEGIN PGM NAME MM
 _VARIABLE = re.compile(r"#\s*(?:[0-9]|<)")                        # X#101, Z#<depth>
 _ASSIGNMENT = re.compile(r"#\s*(?:[0-9]+|<[^>]*>)\s*=")          # #101 = ..
 _LANG_G = re.compile(r"(?<![A-Za-z0-9_.])[Gg]\s*([0-9]+(?:\.[0-9]+)?)(?![A-Za-z0-9_.])")
@@ -235,6 +236,9 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
         if st[:1].isdigit():          # Fanuc block delete levels /1../9
             st = st[1:]
         s = st
+    if not lenient and _HEIDENHAIN.match(st):
+        raise InputError(filename, line_no, "a Heidenhain plain-text (conversational) program "
+                                            "is not G-code: not supported")
     if st[:1] == ":" and st[1:2].isdigit():
         s = "O" + st[1:]              # ISO code's program number :1000 is O1000
     if "=" in s:

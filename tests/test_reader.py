@@ -865,3 +865,9 @@ def test_bare_semicolon_end_of_block_is_no_comment():
     p = rd("G21 G90;\nG0 X0 Y0 Z0;\nG1 X1 Y1 F100;\nX2 Y1.5;\nX3 Y1.8;\nX4 Y1.9 ; note\n")
     assert [b.comments for b in p.blocks[:5]] == [()] * 5 and p.blocks[5].comments == ("note",)
     assert [(c.first, c.last) for c in find_chains(p, min_points=2)] == [(2, 4)]
+
+
+def test_heidenhain_plain_text_is_named_in_the_error():
+    with pytest.raises(InputError, match=r"t\.nc:1: a Heidenhain plain-text"):
+        rd("0 BEGIN PGM QA MM\n1 BLK FORM 0.1 Z X+0 Y+0 Z-20\n2 L X+10 Y+5 R0 FMAX\n"
+           "3 END PGM QA MM\n")
