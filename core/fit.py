@@ -39,7 +39,8 @@ from .smoothing import min_radius_from_feed, preset_points, three_point_radius
 from .lsq import chord_parameters
 from .fit_problem import (CONTOUR_ALLOWANCE, ChainFit, DEGREE, FitPiece, Quantizer, _RegionProblem,
                           _fallback)
-from .knots import redistribute_knots, refine_by_median, refine_by_worst_point, remove_knots
+from .knot_placement import redistribute_knots
+from .knots import refine_by_median, refine_by_worst_point, remove_knots
 from .joins import _decide_runs, _pay_for_runs, g06_2_line_cost, join_curves, joinable
 
 NOISE_AWARE = True

@@ -16,7 +16,7 @@ import pytest
 import nurbspost.core.fit as core_fit
 from bench_scripts import load_script
 from nurbspost.core.fit import fit_chain
-from nurbspost.core.knots import curvature_shape
+from nurbspost.core.knot_placement import curvature_shape
 
 _BENCH = load_script("bench/compare_methods.py")
 TOL = _BENCH.TOL

@@ -1,10 +1,11 @@
-"""Redistribution's gate (core/knots.py redistribute_knots, REDISTRIBUTE_NEAR): a count whose
+"""Redistribution's gate (core/knot_placement.py redistribute_knots, REDISTRIBUTE_NEAR): a count whose
 anchored trials all stay far from the between reference is not tried freely, nor by the
 curvature placements."""
 
 import numpy as np
 import pytest
 
+import nurbspost.core.knot_placement as placement
 import nurbspost.core.knots as knots
 
 from test_refine_creases import _problem, _ridge_pass
@@ -12,7 +13,7 @@ from test_refine_creases import _problem, _ridge_pass
 
 def _counting(monkeypatch):
     n = {"refits": 0, "curvature": 0}
-    fit_with_knots, curvature_knots = knots._fit_with_knots, knots.curvature_knots
+    fit_with_knots, curvature_knots = placement._fit_with_knots, placement.curvature_knots
 
     def refit(prob, interior):
         n["refits"] += 1
@@ -22,8 +23,8 @@ def _counting(monkeypatch):
         n["curvature"] += 1
         return curvature_knots(*a, **k)
 
-    monkeypatch.setattr(knots, "_fit_with_knots", refit)
-    monkeypatch.setattr(knots, "curvature_knots", curvature)
+    monkeypatch.setattr(placement, "_fit_with_knots", refit)
+    monkeypatch.setattr(placement, "curvature_knots", curvature)
     return n
 
 
@@ -51,7 +52,7 @@ def _between_ratio(prob, curve):
 def _first_ratio(prob, curve, anchors):
     a, b = curve.domain
     k = np.unique(curve.knots[(curve.knots > a) & (curve.knots < b)]).size
-    first = knots.anchored(knots.equidistributed_knots(curve, k - 1), anchors)
+    first = placement.anchored(placement.equidistributed_knots(curve, k - 1), anchors)
     return _between_ratio(prob, prob.quantizer.curve(knots._fit_with_knots(prob, first)))
 
 
@@ -62,18 +63,18 @@ def _first_ratio(prob, curve, anchors):
 def test_far_trials_skip_the_other_placements(monkeypatch, n, y, far):
     prob, curve, anchors = _removed(n, y)
     ratio = _first_ratio(prob, curve, anchors)
-    assert (ratio > knots.REDISTRIBUTE_NEAR) == far
+    assert (ratio > placement.REDISTRIBUTE_NEAR) == far
     count = _counting(monkeypatch)
-    same, moved = knots.redistribute_knots(prob, curve, anchors=anchors)
+    same, moved = placement.redistribute_knots(prob, curve, anchors=anchors)
     assert same is curve and moved == 0
     gated = dict(count)
     # without the gate (the rule before) the free and curvature placements are tried, and fail
-    monkeypatch.setattr(knots, "REDISTRIBUTE_NEAR", np.inf)
+    monkeypatch.setattr(placement, "REDISTRIBUTE_NEAR", np.inf)
     count["refits"] = count["curvature"] = 0
-    again, moved = knots.redistribute_knots(prob, curve, anchors=anchors)
+    again, moved = placement.redistribute_knots(prob, curve, anchors=anchors)
     assert again is curve and moved == 0
-    assert count["curvature"] == len(knots.CURVATURE_POWERS)
-    assert count["refits"] >= 2 + len(knots.CURVATURE_POWERS)
+    assert count["curvature"] == len(placement.CURVATURE_POWERS)
+    assert count["refits"] >= 2 + len(placement.CURVATURE_POWERS)
     if far:  # the anchored trial alone
         assert gated == {"refits": 1, "curvature": 0}
     else:

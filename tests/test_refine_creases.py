@@ -4,7 +4,8 @@ spill_ratio): a crease's neighbours wait for it."""
 import numpy as np
 
 from nurbspost.core.fit_problem import Quantizer, _RegionProblem
-from nurbspost.core.knots import crease_points, redistribute_knots, refine_by_median, remove_knots
+from nurbspost.core.knot_placement import redistribute_knots
+from nurbspost.core.knots import crease_points, refine_by_median, remove_knots
 from nurbspost.core.lsq import chord_parameters
 from nurbspost.core.smoothing import three_point_radius
 

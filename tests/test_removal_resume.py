@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import nurbspost.core.fit as fit
+import nurbspost.core.knot_placement as placement
 import nurbspost.core.knots as knots
 from nurbspost.core.fit_problem import Quantizer
 
@@ -49,6 +50,7 @@ def _count_refits(monkeypatch):
         return fit_with_knots(prob, interior)
 
     monkeypatch.setattr(knots, "_fit_with_knots", counted)
+    monkeypatch.setattr(placement, "_fit_with_knots", counted)
     return n
 
 
@@ -60,9 +62,9 @@ def test_redistribution_leaves_two_knots_alone(monkeypatch):
     start = prob.quantizer.curve(knots._fit_with_knots(prob, prob.u[[31, 62]]))
     assert prob.written_passes(start, prob.tol)
     n = _count_refits(monkeypatch)
-    same, moved = knots.redistribute_knots(prob, start)
+    same, moved = placement.redistribute_knots(prob, start)
     assert same is start and moved == 0 and n["n"] == 0
-    knots.redistribute_knots(prob, start, min_knots=1)  # the rule before: it tries
+    placement.redistribute_knots(prob, start, min_knots=1)  # the rule before: it tries
     assert n["n"] >= 1
 
 
