@@ -162,3 +162,18 @@ def test_a_motion_code_from_a_parameter_is_not_taken_for_g1(tmp_path, g):
         r = CliRunner().invoke(cli, ["fit", str(src), "-q", "--format", fmt])
         assert r.exit_code == 0, r.output
         assert r.output.splitlines() == lines
+
+
+def test_an_iso_colon_program_number_is_a_program_start(tmp_path):
+    """09:19 qa note (a): Fanuc ISO code writes the program number with a colon (``:1000``
+    for ``O1000``); it was refused ('unexpected character :'), so nothing was fitted. It is
+    kept as written and the chain after it is fitted."""
+    lines = ["%", ":1000 (PART)", "G21 G90 G17 G94", "G0 X20. Y0. Z1.", "G1 Z0. F500."]
+    lines += _arc_chain(" F800.") + ["G0 Z5.", "M30", "%"]
+    src = tmp_path / "c.nc"
+    src.write_text("\n".join(lines) + "\n")
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q"])
+    assert r.exit_code == 0, r.output
+    got = r.output.splitlines()
+    assert got[:5] == lines[:5] and got[-3:] == lines[-3:]
+    assert any(s.startswith("G06.2") for s in got) and len(got) < len(lines) // 2
