@@ -387,9 +387,9 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
     ``beside`` (optional) is a function that starts a call in another thread of this process
     and returns a function waiting for its outcome
     (:func:`nurbspost.pipeline.beside.in_thread`: the time goes into compiled loops that
-    release the GIL). (b) then runs there while this thread measures the second half of the
-    fitted path's vertices for it (:func:`vertex_nearest`: each vertex on its own) and then
-    (a). The same figures either way."""
+    release the GIL). (b) then runs there while this thread measures most of the fitted
+    path's vertices for it (:func:`vertex_nearest`: each vertex on its own) and then (a).
+    The same figures either way."""
     if len(fitted) == 0:
         n = int(np.count_nonzero(original.node))
         return SweepResult(n, float("inf") if n else 0.0, 0.0, 0, 0, 0)
@@ -415,12 +415,13 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
 
 
 def _two_threads(path, ref, s_path, s_ref, a_path, a_ref, limit, part_a, beside):
-    """(b) started by ``beside``, its vertices' nearest chords in two halves (the first
-    there, the second here), then (a) here; returns ``(d_a, n_a, (d_b, n_b))``."""
+    """(b) started by ``beside``, its vertices' nearest chords in two parts (the first
+    quarter there, the rest here), then (a) here; returns ``(d_a, n_a, (d_b, n_b))``."""
     import threading
 
     n = len(path)
-    h = n // 2
+    h = n // 4      # the rest here: (a) and the anchors before it cost about what the
+    #                 bisection of (b) costs there (the 10^6 raster pair: 0.27 / 0.31 s CPU)
     here: list = []
     ready = threading.Event()
 

@@ -39,7 +39,7 @@ def _build() -> None:
 
 def _build_locked() -> None:
     global _built, ENABLED, _chord_cost, _band_one, _band_min_kernel, _path_levels, _mx, _mn
-    global _segdist, _global_kernel, _box_gap
+    global _segdist, _global_kernel, _box_gap, _vdist
     if _built:
         return
     try:
@@ -55,6 +55,7 @@ def _build_locked() -> None:
     _band_min_kernel = numba.njit(**opts)(_band_min_kernel)
     _path_levels = numba.njit(**opts)(_path_levels)
     _segdist = numba.njit(inline="always", **opts)(_segdist)
+    _vdist = numba.njit(inline="always", **opts)(_vdist)
     _box_gap = numba.njit(inline="always", **opts)(_box_gap)
     _global_kernel = numba.njit(**opts)(_global_kernel)
     _built = True
@@ -88,8 +89,17 @@ def _chord_cost(px, py, pz, verts, valid, sag, j, vertex_exact):
     return d
 
 
+def _vdist(px, py, pz, verts, v):
+    """The point's distance to vertex ``v`` (as :func:`_chord_cost` measures a chord's ends)."""
+    ax, ay, az = px - verts[v, 0], py - verts[v, 1], pz - verts[v, 2]
+    return math.sqrt((ax * ax + ay * ay) + az * az)
+
+
 def _band_one(px, py, pz, verts, valid, sag, center, band, steps, vertex_exact):
-    """``(value, chord)`` of one point: the band search of ``_band_min``."""
+    """``(value, chord)`` of one point: the band search of ``_band_min``. Within a band each
+    chord's cost is :func:`_chord_cost`'s, computed once per chord (a chord the clamp at a
+    path end repeats has the same cost) and, with ``vertex_exact``, each vertex distance once
+    (chord ``j``'s end is chord ``j + 1``'s start: the same operations, the same float)."""
     n_chords = verts.shape[0] - 1
     width = 2 * band + 1
     b = np.inf
@@ -98,13 +108,28 @@ def _band_one(px, py, pz, verts, valid, sag, center, band, steps, vertex_exact):
         vk = 0.0
         jk = 0
         k = 0
+        pj = -2                        # the chord before in this band, its cost, its end's
+        pd = 0.0                       # distance
+        pdb = 0.0
         for o in range(width):
             j = center - band + o
             if j < 0:
                 j = 0
             elif j > n_chords - 1:
                 j = n_chords - 1
-            d = _chord_cost(px, py, pz, verts, valid, sag, j, vertex_exact)
+            if j == pj:
+                d = pd
+            elif vertex_exact:
+                d = _segdist(px, py, pz, verts, j) + sag[j]
+                da = pdb if j == pj + 1 else _vdist(px, py, pz, verts, j)
+                db = _vdist(px, py, pz, verts, j + 1)
+                d = min(d, min(da, db))
+                if not valid[j]:
+                    d = np.inf
+                pdb = db
+            else:
+                d = _chord_cost(px, py, pz, verts, valid, sag, j, False)
+            pj, pd = j, d
             if o == 0 or d < vk:
                 vk, jk, k = d, j, o
         if not vk < b:
