@@ -58,7 +58,11 @@ def _map(s_from, anchors_from, anchors_to, s_to, x) -> np.ndarray:
     xp = s_from[anchors_from]
     fp = s_to[anchors_to]
     y = np.interp(x, xp, fp)
-    return np.clip(np.searchsorted(s_to, y, "right") - 1, 0, len(s_to) - 2)
+    if _kernels.ENABLED and not (np.isnan(y).any() or np.isnan(s_to[-1])):
+        at = _kernels.search_right(s_to, y)     # the same indices, from one to the next
+    else:
+        at = np.searchsorted(s_to, y, "right")
+    return np.clip(at - 1, 0, len(s_to) - 2)
 
 
 CHUNK = 1 << 15
@@ -387,7 +391,7 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
     ``beside`` (optional) is a function that starts a call in another thread of this process
     and returns a function waiting for its outcome
     (:func:`nurbspost.pipeline.beside.in_thread`: the time goes into compiled loops that
-    release the GIL). (b) then runs there while this thread measures most of the fitted
+    release the GIL). (b) then runs there while this thread measures half of the fitted
     path's vertices for it (:func:`vertex_nearest`: each vertex on its own) and then (a).
     The same figures either way."""
     if len(fitted) == 0:
@@ -415,13 +419,12 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
 
 
 def _two_threads(path, ref, s_path, s_ref, a_path, a_ref, limit, part_a, beside):
-    """(b) started by ``beside``, its vertices' nearest chords in two parts (the first
-    quarter there, the rest here), then (a) here; returns ``(d_a, n_a, (d_b, n_b))``."""
+    """(b) started by ``beside``, its vertices' nearest chords in two halves (the first
+    there, the second here), then (a) here; returns ``(d_a, n_a, (d_b, n_b))``."""
     import threading
 
     n = len(path)
-    h = n // 4      # the rest here: (a) and the anchors before it cost about what the
-    #                 bisection of (b) costs there (the 10^6 raster pair: 0.27 / 0.31 s CPU)
+    h = n // 2      # (a) here and the bisection of (b) there cost about the same
     here: list = []
     ready = threading.Event()
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from .kernels import ENABLED
 
-__all__ = ["ENABLED", "band_min", "path_levels", "global_nearest"]
+__all__ = ["ENABLED", "band_min", "path_levels", "global_nearest", "search_right"]
 
 _built = False
 _lock = threading.Lock()
@@ -39,7 +39,7 @@ def _build() -> None:
 
 def _build_locked() -> None:
     global _built, ENABLED, _chord_cost, _band_one, _band_min_kernel, _path_levels, _mx, _mn
-    global _segdist, _global_kernel, _box_gap, _vdist
+    global _segdist, _global_kernel, _box_gap, _vdist, _search_kernel
     if _built:
         return
     try:
@@ -58,6 +58,7 @@ def _build_locked() -> None:
     _vdist = numba.njit(inline="always", **opts)(_vdist)
     _box_gap = numba.njit(inline="always", **opts)(_box_gap)
     _global_kernel = numba.njit(**opts)(_global_kernel)
+    _search_kernel = numba.njit(**opts)(_search_kernel)
     _built = True
 
 
@@ -367,3 +368,55 @@ def global_nearest(pts, path, bound, part: int, block: int = 64):
     _global_kernel(np.ascontiguousarray(pts, dtype=float), path.verts, path.valid, path.sag,
                    np.ascontiguousarray(bound, dtype=float), int(part), int(block), best, arg)
     return best, arg
+
+
+def _search_kernel(a, v, out):
+    """``out[i]``: the number of ``a``'s items <= ``v[i]`` (``a`` non-decreasing, no nan),
+    searched from the previous answer outwards (galloping, then bisection)."""
+    n = a.size
+    j = 0
+    for i in range(v.size):
+        x = v[i]
+        if j < n and not (a[j] > x):            # the answer is beyond j
+            lo = j + 1
+            hi = lo
+            step = 1
+            while hi < n and not (a[hi] > x):
+                lo = hi + 1
+                hi = lo + step
+                step *= 2
+            if hi > n:
+                hi = n
+        elif j > 0 and a[j - 1] > x:             # the answer is before j
+            hi = j - 1
+            lo = hi
+            step = 1
+            while lo > 0 and a[lo - 1] > x:
+                hi = lo - 1
+                lo = hi - step
+                step *= 2
+            if lo < 0:
+                lo = 0
+        else:
+            out[i] = j
+            continue
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if a[mid] > x:
+                hi = mid
+            else:
+                lo = mid + 1
+        j = lo
+        out[i] = j
+
+
+def search_right(a, v):
+    """``numpy.searchsorted(a, v, "right")`` for a non-decreasing ``a`` without nan and
+    ``v`` without nan, in time linear in their lengths when ``v`` is nearly sorted (the
+    sweep maps arc lengths in order): the same indices (call only when :data:`ENABLED`)."""
+    if not _built:
+        _build()
+    out = np.empty(len(v), dtype=np.int64)
+    _search_kernel(np.ascontiguousarray(a, dtype=np.float64),
+                   np.ascontiguousarray(v, dtype=np.float64), out)
+    return out

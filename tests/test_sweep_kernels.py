@@ -129,3 +129,20 @@ def test_global_nearest_is_the_numpy_codes(monkeypatch):
     a, ja = sw._global_nearest(pts, path, np.full(11, np.inf))
     b, jb = kern.global_nearest(pts, path, np.full(11, np.inf), 256)
     assert np.array_equal(ja, jb) and np.allclose(a, b, rtol=1e-13, atol=0)
+
+
+def test_search_right_is_numpys_searchsorted():
+    """The galloping search the sweep's map uses: numpy's searchsorted(.., "right") indices on
+    repeated values, queries in order, out of order, equal to items, beyond both ends."""
+    rng = np.random.default_rng(9)
+    for _ in range(30):
+        n = int(rng.integers(1, 300))
+        a = np.sort(np.round(rng.uniform(0, 10, n), int(rng.integers(0, 3))))   # repeats
+        m = int(rng.integers(0, 400))
+        v = np.concatenate([rng.uniform(-1, 11, m), rng.choice(a, 20), [-np.inf, np.inf]])
+        if rng.random() < 0.5:
+            v = np.sort(v)
+            if rng.random() < 0.5:
+                v[1::7] -= 1e-9          # nearly sorted, as the mapped arc lengths are
+        got = kern.search_right(a, v)
+        assert np.array_equal(got, np.searchsorted(a, v, "right"))
