@@ -18,6 +18,7 @@ before one of the fitted program, as when they are read one after the other.
 
 from __future__ import annotations
 
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 from ..gcode.reader import file_chunks, read_items, read_program
@@ -68,6 +69,8 @@ def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contou
         except BaseException:         # KeyboardInterrupt, SystemExit: the child goes too
             wait_o.cancel()
             raise
+        if sf is not None:            # its arc lengths beside the hand-over and the anchors
+            threading.Thread(target=lambda: sf.path.cum_length, daemon=True).start()
         so = wait_o()
     if so.rotary:
         o_text, f_text = whole()
