@@ -50,7 +50,24 @@ def _vec(v, ctx=None, entity=None, what="point") -> np.ndarray:
         raise ctx.error(entity, f"missing or invalid {what}") from None
     if ctx is not None and not np.all(np.isfinite(out)):
         raise ctx.error(entity, f"{what} is not finite: {out.tolist()}")
+    if ctx is not None and what not in _DIRECTIONS:
+        _in_range(ctx, entity, out, what)
     return out
+
+
+MAX_COORDINATE_MM = 1e9
+"""Largest coordinate (mm, after the drawing's unit) a drawing may hold: 1000 km, far beyond
+any machine; a larger one (a corrupt file, 1e308) would overflow the curve's length and the
+writer's grid, so it is an input error."""
+
+_DIRECTIONS = ("extrusion",)
+
+
+def _in_range(ctx, entity, values, what) -> None:
+    big = float(np.max(np.abs(values), initial=0.0)) * ctx.scale
+    if not big <= MAX_COORDINATE_MM:
+        raise ctx.error(entity, f"{what} out of range: |coordinate| {big:g} mm > "
+                                f"{MAX_COORDINATE_MM:g} mm")
 
 
 def _circular(ctx, ocs, center_ocs, r, a0, sweep):
@@ -109,6 +126,7 @@ def _spline(ctx, e):
         else:
             ctx.skipped["SPLINE (no points)"] += 1
             return []
+        _in_range(ctx, e, cps, "control point")
         curve = NurbsCurve(p, knots, cps * ctx.scale, weights)
     except InputError:
         raise

@@ -54,8 +54,11 @@ def dxf_program(path: str, feed: float = 1000.0, tol: float = 0.005) -> tuple[st
         for el in p:
             if isinstance(el, NurbsCurve):
                 for extra, kd, wd in DXF_DECIMALS:
-                    w = written_curve(el, unit_mm=unit, decimals=dec + extra, knot_decimals=kd,
-                                      weight_decimals=wd)
+                    try:
+                        w = written_curve(el, unit_mm=unit, decimals=dec + extra,
+                                          knot_decimals=kd, weight_decimals=wd)
+                    except ValueError:   # its knots collapse on the grid (a tiny curve)
+                        continue
                     if curve_deviation(el, w, resolution=min(1e-4, tol / 20)) <= tol / 2:
                         break
                 else:

@@ -463,6 +463,22 @@ def test_inconsistent_spline(tmp_path):
         read_dxf(_save(doc, tmp_path))
 
 
+def test_absurd_coordinates_are_input_errors(tmp_path):
+    """fuzz dxf #57 (seed 707): a control point at 1e308 mm (finite) overflowed the curve's
+    length and reached the writer as a traceback; a line end there too."""
+    doc = _new_doc()
+    sp = doc.modelspace().add_spline()
+    sp.dxf.degree = 2
+    sp.control_points = [(280, 303, 0), (258, 318, 1e308), (232, 323, 0)]
+    sp.knots = [0, 0, 0, 1, 1, 1]
+    with pytest.raises(InputError, match=r"SPLINE #\w+: control point out of range"):
+        read_dxf(_save(doc, tmp_path))
+    doc = _new_doc()
+    doc.modelspace().add_line((0, 0, 0), (2e9, 0, 0))
+    with pytest.raises(InputError, match=r"LINE #\w+: end point out of range"):
+        read_dxf(_save(doc, tmp_path))
+
+
 # ------------------------------------------------------------------------------------------
 # writer
 # ------------------------------------------------------------------------------------------
