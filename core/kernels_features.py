@@ -163,31 +163,26 @@ def _bases(k):
     hi = np.empty(n)
     sv = np.empty(n)  # stack: values, and the minimum of the samples each entry stands for
     sm = np.empty(n)
-    top = 0
-    for i in range(n):
-        x = k[i]
-        cur = x
-        while top > 0 and sv[top - 1] <= x:
-            top -= 1
-            if sm[top] < cur:
-                cur = sm[top]
-        lo[i] = cur
-        sv[top] = x
-        sm[top] = cur
-        top += 1
-    top = 0
-    for i in range(n - 1, -1, -1):
-        x = k[i]
-        cur = x
-        while top > 0 and sv[top - 1] <= x:
-            top -= 1
-            if sm[top] < cur:
-                cur = sm[top]
-        hi[i] = cur
-        sv[top] = x
-        sm[top] = cur
-        top += 1
+    _stack_pass(k, 0, n, 1, lo, sv, sm)
+    _stack_pass(k, n - 1, -1, -1, hi, sv, sm)
     return lo, hi
+
+
+@jit
+def _stack_pass(k, start, stop, step, out, sv, sm):
+    """One side of :func:`_bases`: samples ``start, start + step, ..`` (to ``stop``)."""
+    top = 0
+    for i in range(start, stop, step):
+        x = k[i]
+        cur = x
+        while top > 0 and sv[top - 1] <= x:
+            top -= 1
+            if sm[top] < cur:
+                cur = sm[top]
+        out[i] = cur
+        sv[top] = x
+        sm[top] = cur
+        top += 1
 
 
 @jit
