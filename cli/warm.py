@@ -20,9 +20,10 @@ def warm_command():
     """
     from ..core import jit
 
-    if not jit.AVAILABLE:
-        raise click.ClickException("numba is not installed (or NURBSPOST_JIT=0): no kernels "
-                                   "to compile; the numpy code is used")
+    if not jit.AVAILABLE:   # not a failure: fit, verify and analyze run on the numpy code
+        click.echo("numba is not installed (or NURBSPOST_JIT=0): nothing to compile, the "
+                   "numpy code is used", err=True)
+        return
     try:
         seconds = warm.warm()
     except OSError as exc:   # the marker's directory not writable: compiled, but not marked

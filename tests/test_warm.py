@@ -94,3 +94,17 @@ def test_warm_command_unwritable_cache_is_one_line_error(tmp_path, monkeypatch):
     res = CliRunner().invoke(cli, ["warm"])
     assert res.exit_code == 1
     assert "cannot write" in res.output and "Traceback" not in res.output
+
+
+def test_warm_without_numba_is_no_failure(monkeypatch, tmp_path):
+    """The README's set-up command runs ``nurbspost warm`` before the fit: without numba it
+    says so and exits 0, so the command goes on."""
+    from click.testing import CliRunner
+
+    from nurbspost.cli.main import cli
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setattr(jit, "AVAILABLE", False)
+    res = CliRunner().invoke(cli, ["warm"])
+    assert res.exit_code == 0 and "nothing to compile" in res.output
+    assert not warm.marker_path().exists()
