@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import jit
+from .kernels_points import first_degenerate
 
 _EPS = float(np.finfo(float).eps)
 
@@ -26,19 +27,7 @@ FEATURES_NUMPY = 1
 def valid_points(p):
     """Whether every coordinate is finite and no segment has zero length (as numpy's
     ``np.linalg.norm(np.diff(p), axis=1) == 0`` finds)."""
-    m, nd = p.shape
-    for i in range(m):
-        for j in range(nd):
-            if not np.isfinite(p[i, j]):
-                return False
-    for i in range(m - 1):
-        acc = 0.0
-        for j in range(nd):
-            e = p[i + 1, j] - p[i, j]
-            acc = e * e if j == 0 else acc + e * e
-        if np.sqrt(acc) == 0.0:
-            return False
-    return True
+    return first_degenerate(p) < 0
 
 
 @jit

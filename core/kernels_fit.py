@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import inline, jit
+from .jit import jit
 from .kernels_spline import (_combine4, _cubic_levels, _d12_into, _dot, _eval_point, _find_interval,
                              _maximum, _norm_diff, _pos, _s1_cross2, _segdist, _clipped)
 
@@ -229,6 +229,19 @@ def within_between(t, c, k, us, ref, tangent, limit):
 
 
 @jit
+def between_parameters(u):
+    """A quarter, the half and three quarters between consecutive ``u``: all quarters, then
+    the halves, then the three quarters (``lo + f (hi - lo)``)."""
+    n = u.size - 1
+    us = np.empty(3 * n)
+    for f in range(3):
+        fr = 0.25 * (f + 1)
+        for i in range(n):
+            us[f * n + i] = u[i] + fr * (u[i + 1] - u[i])
+    return us
+
+
+@jit
 def between_points(t, c, u):
     """:func:`~nurbspost.core.knots._between_reference_of` after its interpolant (knots ``t``,
     homogeneous coefficients ``c`` of a cubic): the parameters at a quarter, the half and
@@ -240,11 +253,7 @@ def between_points(t, c, u):
     n = u.size - 1
     d = c.shape[1] - 1
     m = 3 * n
-    us = np.empty(m)
-    for f in range(3):
-        fr = 0.25 * (f + 1)
-        for i in range(n):
-            us[f * n + i] = u[i] + fr * (u[i + 1] - u[i])
+    us = between_parameters(u)
     lo = t[3]
     hi = t[t.size - 4]
     p0 = np.empty((m, d))

@@ -22,6 +22,7 @@ import numpy as np
 
 from . import jit as _jit
 from .jit import jit
+from .kernels_fit import between_parameters
 from .kernels_lsq import REFIT_SINGULAR, refit_finish
 from .kernels_spline import _combine4, _cubic_levels, _de_boor, _eval_point, _find_interval
 
@@ -188,13 +189,8 @@ def between_reference(u, q, gbsv):
                 return False, np.empty(0), np.empty((0, d)), np.empty((0, d))
             c[i, j] = v
     # the points between: all quarters, then the halves, then the three quarters
-    ns = n - 1
-    m = 3 * ns
-    us = np.empty(m)
-    for f in range(3):
-        fr = 0.25 * (f + 1)
-        for i in range(ns):
-            us[f * ns + i] = u[i] + fr * (u[i + 1] - u[i])
+    m = 3 * (n - 1)
+    us = between_parameters(u)
     lo = t[3]
     hi = t[t.size - 4]
     p0 = np.empty((m, d))

@@ -10,6 +10,25 @@ from .jit import jit
 
 
 @jit
+def first_degenerate(p):
+    """``m`` if a coordinate of the points ``p`` (m, nd) is not finite, else the first segment
+    of zero length (``np.linalg.norm(np.diff(p), axis=1) == 0``), else -1."""
+    m, nd = p.shape
+    for i in range(m):
+        for j in range(nd):
+            if not np.isfinite(p[i, j]):
+                return m
+    for i in range(m - 1):
+        acc = 0.0
+        for j in range(nd):
+            e = p[i + 1, j] - p[i, j]
+            acc = e * e if j == 0 else acc + e * e
+        if np.sqrt(acc) == 0.0:
+            return i
+    return -1
+
+
+@jit
 def three_point_radius(p):
     """:func:`~nurbspost.core.smoothing.three_point_radius` of finite points ``p`` (m, 2 or
     3): ``|u| |w| |w - u| / (2 |u x w|)`` at each interior point with ``u = P_{i-1} - P_i``,
@@ -20,17 +39,9 @@ def three_point_radius(p):
     finite (the numpy code raises that), -1 if neither."""
     m, nd = p.shape
     out = np.full(m, np.inf)
-    for i in range(m):
-        for j in range(nd):
-            if not np.isfinite(p[i, j]):
-                return out, m
-    for i in range(m - 1):
-        acc = 0.0
-        for j in range(nd):
-            e = p[i + 1, j] - p[i, j]
-            acc = e * e if j == 0 else acc + e * e
-        if np.sqrt(acc) == 0.0:
-            return out, i
+    bad = first_degenerate(p)
+    if bad >= 0:
+        return out, bad
     for i in range(1, m - 1):
         if nd == 2:
             u0 = -(p[i, 0] - p[i - 1, 0])

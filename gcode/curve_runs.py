@@ -36,7 +36,7 @@ from ..core.curve import NurbsCurve
 from .model import Block, _frozen6
 from .nurbs_read import G062Curve
 from . import run_scan
-from .runs import _NUM, _spline_open, _split, line_runs
+from .runs import _NUM, _spline_open, _split, letter_words, line_runs
 
 BODY_RUN = line_runs(
     r"(?:^[ \t]*(?:[Nn][ \t]*[0-9]+[ \t]*)?"
@@ -49,7 +49,6 @@ _K, _X, _Y, _Z, _R, _N = range(6)
 _CODE = np.full(256, -1, dtype=np.int8)
 for _i, _c in enumerate("KXYZRN"):
     _CODE[ord(_c)] = _CODE[ord(_c.lower())] = _i
-_BLANK = bytes(32 if (chr(i).isalpha() or chr(i) in "\t\r\n") else i for i in range(256))
 
 
 class CurveRun:
@@ -268,13 +267,10 @@ class _Bodies:
         data = joined.encode("ascii")
         by = np.frombuffer(data, dtype=np.uint8)
         ends_at = np.flatnonzero(by == 10)
-        codes = _CODE[by]
-        at = np.flatnonzero(codes >= 0)
-        code = codes[at]
-        line = np.searchsorted(ends_at, at)
-        vals = np.fromstring(data.translate(_BLANK), sep=" ")
-        if len(vals) != len(at):
+        words = letter_words(data, by, ends_at, _CODE)
+        if words is None:
             return None
+        line, code, vals = words
         m = np.array([t.count("\n") + (0 if t.endswith("\n") else 1) for t in texts])
         starts = np.zeros(len(spans), dtype=np.int64)
         np.cumsum([len(t) for t in texts[:-1]], out=starts[1:])

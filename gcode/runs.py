@@ -287,14 +287,22 @@ def _parsed(text: str, m_all: int):
     starts_at = np.empty(m_all, dtype=np.int64)
     starts_at[0] = 0
     starts_at[1:] = ends_at[:-1] + 1
-    codes = _CODE[b]
+    words = letter_words(data, b, ends_at, _CODE)
+    if words is None:
+        return None
+    return (ends_at, starts_at) + words
+
+
+def letter_words(data: bytes, b, ends_at, code_table):
+    """``(line, code, vals)`` of the ASCII text ``data`` (``b`` its bytes as uint8, ``ends_at``
+    the offsets of its line ends): per word its line, its letter's code in ``code_table``
+    (-1: not a word letter) and its number; None if the numbers do not parse one per letter."""
+    codes = code_table[b]
     at = np.flatnonzero(codes >= 0)
-    code = codes[at]
-    line = np.searchsorted(ends_at, at)
     vals = np.fromstring(data.translate(_BLANK), sep=" ")
     if len(vals) != len(at):
         return None
-    return ends_at, starts_at, line, code, vals
+    return np.searchsorted(ends_at, at), codes[at], vals
 
 
 def _run(it, text: str, idx: int, parsed=None):
