@@ -26,7 +26,16 @@ fitted across them (the lines stay as written):
   written, read like a command (every axis unanchored after them). Their plain motion word
   (``G0``, ``G1``..) sets the motion mode; any other G word, or a feed, leaves its mode or the
   feed undecided as a ``/`` block does. ``MCALL name(..)`` (Sinumerik's modal call, like
-  ``G66``) makes every move a cycle call until a bare ``MCALL``.
+  ``G66``) makes every move a cycle call until a bare ``MCALL``. Sinumerik frames and
+  transformations that do not keep distances are transforms as ``G51``/``G16``/``G7`` are
+  (:data:`SIEMENS_TRANSFORMS`): nothing is fitted under ``SCALE``/``ASCALE``, ``TRANSMIT``,
+  ``TRACYL``, ``TRAANG`` or ``DIAMON`` until the frame or transformation is reset; the rigid
+  ones (``TRANS``, ``ROT``, ``MIRROR`` and their ``A`` forms) keep a fitted path's tolerance.
+  The modal motion words ``CIP``, ``CT``, ``ASPLINE``, ``CSPLINE`` and ``POLY`` set a motion
+  mode the reader does not follow: the moves in it are never fitted.
+* **Corner words** (Fanuc/Haas ``,R`` / ``,C`` after a move, :data:`~.tokens.CORNER_WORD`):
+  the control rounds or chamfers the corner at the block's end, so that block and the next
+  move are not fitted (:data:`CORNER` in the ``undecided`` set until that move).
 * **Unanchored axes**: at the start of a program the position is an assumption (the reader
   starts at 0), and after the blocks above it is the reader's guess (the position before the
   call, the ``/`` block run). An axis is *anchored* again once an absolute (G90) word or G92
@@ -42,7 +51,7 @@ from __future__ import annotations
 
 import re
 
-from .modal import _GROUP
+from .modal import _GROUP, units_alias
 from .source import file_byte_chunks
 
 CALL_M = frozenset({"M6", "M17", "M97", "M98", "M99", "M198"})
@@ -154,12 +163,22 @@ def language_modes(it, line, state) -> None:
     feed) undecided: nothing is fitted until a plain block states it (unknown G words have no
     lasting effect, as on a plain line); a G word whose code is a parameter (``G#1``) leaves
     every mode of :data:`MODES_OF_A_G_VALUE` undecided."""
-    if line.keyword == "MCALL":
+    keyword = line.keyword
+    if keyword == "MCALL":
         if line.rest:
             it.transform.add("macro")
         else:
             it.transform.discard("macro")
+    elif line.rest and keyword in SIEMENS_TRANSFORMS:
+        it.transform.add(SIEMENS_TRANSFORMS[keyword])
+    elif not line.rest and keyword in SIEMENS_RESETS:
+        it.transform.difference_update(SIEMENS_RESETS[keyword])
+    elif keyword in SIEMENS_TRANSFORMS:         # DIAMON alone
+        it.transform.add(SIEMENS_TRANSFORMS[keyword])
+    if keyword in SIEMENS_MOTION:
+        state.motion = keyword
     for g in line.gcodes:
+        g = units_alias(g, None)
         grp = _GROUP.get(g)
         if grp == "motion" and g in _LANGUAGE_MOTION:
             state.motion = g
@@ -174,6 +193,20 @@ def language_modes(it, line, state) -> None:
 
 
 _LANGUAGE_MOTION = frozenset({"G0", "G1", "G2", "G3"})
+CORNER = "corner"
+"""The ``undecided`` entry a corner word (``,R2.``) leaves until the next move is read."""
+SIEMENS_TRANSFORMS = {"SCALE": "scaling", "ASCALE": "scaling", "TRANSMIT": "kinematic",
+                      "TRACYL": "kinematic", "TRAANG": "kinematic", "DIAMON": "diameter",
+                      "DIAM90": "diameter"}
+"""Sinumerik keywords that switch on a transform which does not keep distances (scaling,
+a kinematic transformation, diameter programming), with the transform's name."""
+SIEMENS_RESETS = {"SCALE": ("scaling",), "TRANS": ("scaling",), "ROT": ("scaling",),
+                  "MIRROR": ("scaling",), "TRAFOOF": ("kinematic",), "DIAMOF": ("diameter",)}
+"""Sinumerik keywords that, alone on a line, switch transforms off: a bare ``TRANS``,
+``ROT``, ``SCALE`` or ``MIRROR`` clears the whole programmable frame; ``TRAFOOF`` ends a
+kinematic transformation, ``DIAMOF`` diameter programming."""
+SIEMENS_MOTION = frozenset({"CIP", "CT", "ASPLINE", "CSPLINE", "POLY"})
+"""Sinumerik modal motion words (group 1, like G0..G3) the reader does not follow."""
 MODES_OF_A_G_VALUE = frozenset({"motion", "plane", "distance", "feed_mode", "units",
                                 "cutter_comp", "tool_length", "coord_system", "polar",
                                 "scaling", "mirror", "rotation", "diameter"})

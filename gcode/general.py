@@ -6,10 +6,10 @@ not take (moved here unchanged to keep one idea per file)."""
 from __future__ import annotations
 
 from .elements import _line
-from .flow import (MACRO_MODAL_OFF, MACRO_MODAL_ON, is_call, language_modes, subprogram_start, is_target, moves_unanchored,
-                   unanchor_after)
+from .flow import (CORNER, MACRO_MODAL_OFF, MACRO_MODAL_ON, is_call, is_target, language_modes,
+                   moves_unanchored, subprogram_start, unanchor_after)
 from .modal import (_ARC_LETTERS, _AXIS_CONSUMING, _BASIC, _CYCLES, _GROUP, _NAN, _OTHER_MOTION,
-                    _PROGRAM_END, _TRANSFORM_ON)
+                    _PROGRAM_END, _TRANSFORM_ON, units_alias)
 from .model import Block, _frozen6
 from .nurbs_read import CURVE_READERS
 from .rules import LINE_READERS, MOTION_READERS, apply_axes, feed_value, is_fittable
@@ -60,6 +60,9 @@ class GeneralPathMixin:
         unknown = []
         for g in gcodes:
             grp = _GROUP.get(g)
+            if grp is None:
+                g = units_alias(g, params)
+                grp = _GROUP.get(g)
             if grp is None:
                 unknown.append(g)
                 continue
@@ -256,11 +259,17 @@ class GeneralPathMixin:
         # ---- what the reader cannot follow (:mod:`.flow`) ----
         if fittable and self.relative and moves_unanchored(self.relative, cur, new):
             fittable = False                 # moves an axis the program has not anchored
+        if motion is not None and CORNER in self.undecided:
+            self.undecided.discard(CORNER)   # the move after a corner word starts elsewhere
+            fittable = False
         if tk.block_delete or self.undecided or is_call(gcodes, tk.mcodes, params):
             unanchor_after(self, tk, gcodes, params, cur, new, state, f_word)
             fittable = False
         elif self.relative and axes and not g53 and (nonmodal == "G92" or (
                 ns.distance == "G90" and not consumed)):
             self.relative.difference_update(axes)
+        if tk.corner:                        # ,R / ,C: this block's end is rounded off
+            fittable = False
+            self.undecided.add(CORNER)
         return (Block(idx, line_no, text_i, words, comments, ns, pos, end, motion, element,
                       fittable, f_word), new, new_known)

@@ -49,3 +49,20 @@ _WCS = ("G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3")
 _AXIS_CONSUMING = {"G10", "G28", "G30", "G92", "G52", "G43.1"}
 _PROGRAM_END = {"M2", "M30"}
 _ARC_LETTERS = "IJK"
+
+UNITS_ALIASES = {"G70": "G20", "G700": "G20", "G71": "G21", "G710": "G21"}
+"""Inch/metric codes of other controls, read as ``G20``/``G21``: Sinumerik ``G70``/``G71``
+(lengths; feeds stay in the machine's basic system) and ``G700``/``G710`` (lengths and
+feeds), Fanuc lathes' G-code systems B/C ``G70``/``G71``. The fit writes every number it
+keeps in the units it read, so an F word is written as the same number either way."""
+_CYCLE_WORDS = frozenset("PQUWR")
+
+
+def units_alias(code: str, params) -> str:
+    """``code`` as the units code it stands for (:data:`UNITS_ALIASES`), else ``code``. A
+    ``G70``/``G71`` with cycle words (``G70 P10 Q20``, ``G71 U1. R.5``: the Fanuc lathe
+    finishing and roughing cycles) stays itself (an unknown code)."""
+    alias = UNITS_ALIASES.get(code)
+    if alias is None or (code in ("G70", "G71") and params and not _CYCLE_WORDS.isdisjoint(params)):
+        return code
+    return alias

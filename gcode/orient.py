@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.orient import unit_vectors
+from .flow import SIEMENS_RESETS
 
 _NUM = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)"
 KEYWORDS = ("TRAORI", "TRAFOOF", "ORIWKS", "ORIMKS", "ORIVECT", "ORIAXES", "ORIPLANE",
@@ -109,6 +110,7 @@ def read_orientation_line(it, idx, line_no, text_i, raw, state, cur, known):
         it.orientation = unit_vectors(vec)[0]
     if "TRAFOOF" in keys:
         it.orientation = None
+        it.transform.difference_update(SIEMENS_RESETS["TRAFOOF"])   # TRANSMIT/TRACYL end too
     for k in keys:
         if k in INTERPOLATION_KEYWORDS:
             it.ori_mode = k

@@ -101,7 +101,7 @@ class _Tokens:
     """Result of the careful (slow) tokenizer."""
 
     __slots__ = ("words", "comments", "gcodes", "mcodes", "axes", "params", "simple",
-                 "block_delete", "opaque", "lead", "tape", "language")
+                 "block_delete", "opaque", "lead", "tape", "language", "corner")
 
     def __init__(self):
         self.words = []
@@ -116,6 +116,7 @@ class _Tokens:
         self.lead = None          # letter of the first word other than N
         self.tape = False         # '%' or end-of-file mark: opaque, but no control flow
         self.language = None      # a controller-language line: :class:`LanguageLine`
+        self.corner = False       # a Fanuc/Haas ``,R`` / ``,C`` corner word (:data:`CORNER_WORD`)
 
 
 _EXTENDED = re.compile(r"\s*[A-Z_][A-Z0-9_]{3,}(?=[\s;]|$)")   # Klipper-style commands
@@ -123,6 +124,12 @@ _EXTENDED = re.compile(r"\s*[A-Z_][A-Z0-9_]{3,}(?=[\s;]|$)")   # Klipper-style c
 _ASSIGNED_NUMBER = re.compile(
     r"(?<![A-Za-z0-9_.])([A-Za-z])\s*=\s*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+))(?=[\s;(]|$)")
 _STRING = re.compile(r'"[^"]*"?')
+CORNER_WORD = re.compile(r",\s*([RCrc])\s*[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)")
+"""Fanuc/Haas direct corner words after a move: ``,R2.`` rounds the corner at the block's end
+with a 2 mm arc, ``,C1.`` chamfers it: the control changes this block's end and the next
+block's start, so neither is fitted (the line is kept as written). ``,A`` (the end point given
+by an angle) is not followed: the line is read as a controller-language line (every axis
+unanchored after it)."""
 _HEIDENHAIN = re.compile(r"(?:[0-9]+\s+)?BEGIN\s+PGM\b")         # 0 BEGIN PGM NAME MM
 _VARIABLE = re.compile(r"#\s*(?:[0-9]|<)")                        # X#101, Z#<depth>
 _ASSIGNMENT = re.compile(r"#\s*(?:[0-9]+|<[^>]*>)\s*=")          # #101 = ..
@@ -263,8 +270,11 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
             raise _Opaque
         raise InputError(filename, line_no, msg)
 
+    skip_to = -1
     try:
         for m in _TOKEN.finditer(s):
+            if m.start() < skip_to:
+                continue                        # the R/C word of a corner (CORNER_WORD)
             letter, num, paren, close, semi, stray = m.groups()
             if paren is not None and close is None:
                 paren, stray = None, "("       # unclosed comment: a stray '(' at its start
@@ -336,6 +346,15 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
                         out.opaque = True
                     break
                 c = stray
+                if c == ",":
+                    corner = CORNER_WORD.match(s, m.start())
+                    if corner is None:
+                        if s[m.start() + 1:].lstrip()[:1] in ("A", "a"):
+                            raise _Language             # ,A45.: the end point by an angle
+                    elif not out.corner:
+                        out.corner = True
+                        skip_to = corner.end()
+                        continue
                 if c in '="':
                     raise _Language                 # R1=5, a string
                 if c == "#" and _ASSIGNMENT.match(s, m.start()):

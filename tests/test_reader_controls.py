@@ -1,0 +1,128 @@
+"""Other controls' words the reader must follow or refuse to fit across: Sinumerik inch/metric
+G70/G700, frames that scale (SCALE/ASCALE) and modal motion words (CT, CIP, ...), Fanuc/Haas
+corner words (,R / ,C). qa's session 8 findings s8-1..s8-3."""
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from nurbspost.cli.main import cli
+from nurbspost.gcode.modal import units_alias
+from nurbspost.gcode.reader import read_program
+
+
+def _arc_lines(n=80, r=20.0, scale=1.0, decimals=3):
+    t = np.linspace(0, np.pi / 2, n + 1)[1:]
+    return [f"X{scale * r * np.cos(a):.{decimals}f} Y{scale * r * np.sin(a):.{decimals}f}"
+            for a in t]
+
+
+def _program(before, after_lines=(), units="G71"):
+    head = ["; sinumerik", f"N10 {units} G90 G17 G54", "N40 G0 X20 Y0 Z1", "N50 G1 Z0 F500"]
+    return "\n".join(head[:2] + list(before) + head[2:] + _arc_lines() + list(after_lines)
+                     + ["G0 Z5", "M30"]) + "\n"
+
+
+def _fit(tmp_path, text, *args):
+    src = tmp_path / "p.mpf"
+    src.write_text(text)
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q", *args])
+    assert r.exit_code == 0, r.output
+    return r.output
+
+
+@pytest.mark.parametrize("code, units", [("G70", "G20"), ("G700", "G20"), ("G71", "G21"),
+                                         ("G710", "G21"), ("G20", "G20")])
+def test_sinumerik_units_codes_set_the_units(code, units):
+    prog = read_program(f"G21 G90\n{code}\nG1 X1. F10.\n", "u.mpf")
+    blk = prog.blocks[-1]
+    assert blk.state.units == units
+    assert blk.end[0] == pytest.approx(25.4 if units == "G20" else 1.0)
+
+
+def test_lathe_cycles_g70_g71_are_not_units():
+    """``G70 P10 Q20`` (finishing cycle) and ``G71 U1. R.5`` (roughing) keep their codes."""
+    assert units_alias("G70", {"P": 10.0, "Q": 20.0}) == "G70"
+    assert units_alias("G71", {"U": 1.0, "R": 0.5}) == "G71"
+    prog = read_program("G21 G90\nG70 P10 Q20\nG1 X1. F10.\n", "l.nc")
+    assert prog.blocks[-1].state.units == "G21"
+
+
+def test_g70_program_is_fitted_in_inch(tmp_path):
+    """An arc written in inch under G70 is measured in inch: the fitted curve's points are
+    those of the inch arc (4 decimals), within tol at the machine."""
+    text = "\n".join(["G70 G90 G17", "G0 X0.7874 Y0 Z0.04", "G1 Z0 F20."]
+                     + _arc_lines(r=0.7874, decimals=4) + ["G0 Z0.2", "M30"]) + "\n"
+    out = _fit(tmp_path, text)
+    assert "G06.2" in out
+    first = next(line for line in out.splitlines() if line.startswith("G06.2"))
+    assert "X0.7874" in first           # written in the program's inch, 4 decimals
+
+
+@pytest.mark.parametrize("frame", ["SCALE X3 Y3", "ASCALE X2 Y2", "TRANSMIT", "DIAMON"])
+def test_scaling_frames_stop_the_fit(tmp_path, frame):
+    text = _program([frame])
+    assert "G06.2" not in _fit(tmp_path, text)
+    # without the frame the same chain is fitted
+    assert "G06.2" in _fit(tmp_path, _program([]))
+
+
+@pytest.mark.parametrize("frame, reset", [("SCALE X3 Y3", "SCALE"), ("SCALE X3 Y3", "TRANS"),
+                                          ("TRANSMIT", "TRAFOOF"), ("DIAMON", "DIAMOF")])
+def test_a_reset_frame_fits_again(tmp_path, frame, reset):
+    assert "G06.2" in _fit(tmp_path, _program([frame, reset]))
+
+
+@pytest.mark.parametrize("frame", ["TRANS X10", "ROT RPL=30", "AMIRROR X0"])
+def test_rigid_frames_do_not_stop_the_fit(tmp_path, frame):
+    assert "G06.2" in _fit(tmp_path, _program([frame]))
+
+
+@pytest.mark.parametrize("word", ["CT", "CIP", "ASPLINE", "CSPLINE", "POLY"])
+def test_sinumerik_modal_motion_words_are_not_fitted(tmp_path, word):
+    """``CT X.. Y..`` then plain ``X.. Y..`` lines are tangent circles on the control: the
+    lines after the word stay as written, and G1 restates linear moves."""
+    lines = _arc_lines()
+    text = "\n".join(["G71 G90 G17", "G0 X20 Y0 Z1", "G1 Z0 F500", f"{word} {lines[0]}"]
+                     + lines[1:] + ["G0 Z5", "M30"]) + "\n"
+    out = _fit(tmp_path, text)
+    assert "G06.2" not in out
+    assert out == text
+    prog = read_program(text, "w.mpf")
+    assert not any(b.fittable for b in prog.blocks[4:])
+    again = read_program(text.replace(f"{word} ", "G1 "), "w.mpf")
+    assert sum(b.fittable for b in again.blocks[4:]) == len(lines) - 1
+
+
+def _corner_program(word):
+    t = np.linspace(0, np.pi / 2, 61)
+    a = [f"X{20 * np.cos(x):.3f} Y{20 * np.sin(x):.3f}" for x in t[1:]]
+    b = [f"X{-5 - 15 * np.sin(x):.3f} Y{20 - 15 + 15 * np.cos(x):.3f}" for x in t[1:]]
+    lines = (["G21 G90 G17", "G0 X20. Y0. Z1.", "G1 Z0. F500."] + a[:-1]
+             + [f"X-0.1 Y20. {word}", "X-5. Y20."] + b + ["G0 Z5.", "M30"])
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("word", [",R2.", ",C1.", ", R 0.5"])
+def test_corner_words_keep_the_corner_and_the_next_move(tmp_path, word):
+    """``X.. Y.. ,R2.`` rounds the corner at its end on the control: that line and the next
+    move stay as written (no curve touches them); the arcs before and after are fitted."""
+    text = _corner_program(word)
+    prog = read_program(text, "c.nc")
+    corner = next(b for b in prog.blocks if "," in b.text)
+    after = prog.blocks[corner.index + 1]
+    assert not corner.fittable and not after.fittable
+    assert tuple(corner.end[:2]) == (-0.1, 20.0)
+    assert prog.blocks[after.index + 1].fittable
+    out = _fit(tmp_path, text).splitlines()
+    assert out.count("G01") >= 1 and sum(line.startswith("G06.2") for line in out) == 2
+    i = out.index(f"X-0.1 Y20. {word}")
+    assert out[i + 1] == "X-5. Y20."
+
+
+def test_corner_angle_word_is_not_followed():
+    """``,A45.`` gives the end point by an angle: the reader does not follow it (the line is
+    kept as controller language, every axis unanchored after it)."""
+    prog = read_program("G21 G90\nG1 X0 Y0 F100\nX10. ,A45.\nX20. Y10.\n", "a.nc")
+    assert prog.blocks[2].element is None
+    assert not prog.blocks[3].fittable
