@@ -159,7 +159,11 @@ def language_modes(it, line, state) -> None:
     """Apply a controller-language line (:class:`~.tokens.LanguageLine`) to the interpreter
     ``it`` and the block's modal ``state``: ``MCALL`` with a cycle switches modal calls on
     (the ``"macro"`` transform, as ``G66``), a bare ``MCALL`` off; a motion G word sets the
-    motion mode; other known G words whose mode differs and any feed leave their mode (or the
+    motion mode; units, distance, arc distance, plane and cutter compensation codes are applied
+    as written (:data:`LANGUAGE_LITERAL`, ``N12 G90 G64 SOFT``) unless the line is control flow
+    (:data:`CONTROL_FLOW`: ``IF .. G91``, whose code may not run); codes that change nothing
+    the fit depends on are passed over (:data:`LANGUAGE_IGNORED`: ``G64 SOFT``, ``G61 FFWON``);
+    other known G words whose mode differs and any feed leave their mode (or the
     feed) undecided: nothing is fitted until a plain block states it (unknown G words have no
     lasting effect, as on a plain line); a G word whose code is a parameter (``G#1``) leaves
     every mode of :data:`MODES_OF_A_G_VALUE` undecided."""
@@ -182,10 +186,15 @@ def language_modes(it, line, state) -> None:
         grp = _GROUP.get(g)
         if grp == "motion" and g in _LANGUAGE_MOTION:
             state.motion = g
-        elif grp is None:
+        elif grp is None or grp in LANGUAGE_IGNORED:
             continue             # a code the reader does not know: as on a plain line
         elif getattr(state, grp, None) != g:
-            it.undecided.add(grp)
+            if grp in LANGUAGE_LITERAL and keyword not in CONTROL_FLOW:
+                setattr(state, grp, g)
+                if g == "G20":
+                    it.ever_g20 = True
+            else:
+                it.undecided.add(grp)
     if line.any_g:
         it.undecided.update(MODES_OF_A_G_VALUE)
     if line.feed:
@@ -193,6 +202,17 @@ def language_modes(it, line, state) -> None:
 
 
 _LANGUAGE_MOTION = frozenset({"G0", "G1", "G2", "G3"})
+LANGUAGE_LITERAL = frozenset({"units", "distance", "arc_distance", "plane", "cutter_comp"})
+"""Modal groups a controller-language statement line sets as written (:func:`language_modes`)."""
+LANGUAGE_IGNORED = frozenset({"path", "spindle", "retract", "exact", "dwell", "g53", "nurbs_end",
+                              "nonmodal"})
+"""Groups of codes that decide nothing the fit depends on once the line's axes are unanchored
+(path control G61/G64, spindle mode, cycle retract, exact stop, dwell, G53, and the
+non-modal offsets and returns G92/G10/G28, whose moves the unanchoring covers)."""
+CONTROL_FLOW = frozenset({"IF", "ELSE", "ENDIF", "WHILE", "ENDWHILE", "FOR", "ENDFOR", "LOOP",
+                          "ENDLOOP", "REPEAT", "REPEATB", "UNTIL", "CASE", "GOTO", "GOTOF",
+                          "GOTOB", "GOTOC", "THEN", "DO", "END"})
+"""Keywords of a language line whose G codes may not run (conditions, loops, jumps)."""
 CORNER = "corner"
 """The ``undecided`` entry a corner word (``,R2.``) leaves until the next move is read."""
 SIEMENS_TRANSFORMS = {"SCALE": "scaling", "ASCALE": "scaling", "TRANSMIT": "kinematic",

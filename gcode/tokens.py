@@ -218,11 +218,42 @@ def _run_around(s: str, pos: int) -> str:
     return run
 
 
+_BLANKS_IN_NUMBER = re.compile(r"(?<=[+\-.0-9])[ \t]+(?=[.0-9])")
+_COMMENT_PARTS = re.compile(r"(\([^)]*\)?|;.*)")
+
+
+def _despaced(raw: str) -> str:
+    """``raw`` with the blanks inside numbers removed outside comments (``Z - 0 . 5`` ->
+    ``Z -0.5``): LinuxCNC and Fanuc ignore blanks anywhere in a word. Lines with a string are
+    left as they are."""
+    if '"' in raw:
+        return raw
+    parts = _COMMENT_PARTS.split(raw)
+    parts[::2] = [_BLANKS_IN_NUMBER.sub("", p) for p in parts[::2]]
+    return "".join(parts)
+
+
 def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False) -> _Tokens:
     """Tokenize one line with all special cases and precise error messages.
 
     ``lenient`` (after program end): any problem makes the block opaque instead of an error.
+    A line that fails only because of blanks inside a number (``G1 Z - 0 . 5``) is read
+    without them (:func:`_despaced`); every other line is read as written.
     """
+    try:
+        return _careful_once(raw, line_no, filename, lenient)
+    except InputError as exc:
+        spaced = _despaced(raw)
+        if spaced == raw:
+            raise
+        error = exc
+    try:
+        return _careful_once(spaced, line_no, filename, lenient)
+    except InputError:
+        raise error from None
+
+
+def _careful_once(raw: str, line_no: int, filename: str, lenient: bool) -> _Tokens:
     out = _Tokens()
     s = raw
     if line_no == 1 and s.startswith("\ufeff"):
@@ -230,6 +261,9 @@ def _careful_tokens(raw: str, line_no: int, filename: str, lenient: bool = False
     st = s.lstrip()
     if not st.strip("\x1a"):                 # DOS end-of-file marker ^Z
         out.opaque = out.tape = True
+        return out
+    if st.startswith("$"):                   # grbl system command: $H homes, $J=.. jogs
+        out.opaque = True
         return out
     if st.startswith("%"):
         rest = st[1:].strip()

@@ -126,3 +126,53 @@ def test_corner_angle_word_is_not_followed():
     prog = read_program("G21 G90\nG1 X0 Y0 F100\nX10. ,A45.\nX20. Y10.\n", "a.nc")
     assert prog.blocks[2].element is None
     assert not prog.blocks[3].fittable
+
+
+@pytest.mark.parametrize("line, z", [("G1 Z - 0 . 5 F300", -0.5), ("G 1 Z -0 . 5 F300", -0.5),
+                                     ("G1 X 0 . 1 5 Z-1 F300", -1.0)])
+def test_blanks_inside_numbers_are_read(line, z):
+    """LinuxCNC and Fanuc ignore blanks inside a word (qa s8-4); a line with them is read as
+    without them (and kept as written)."""
+    prog = read_program(f"G21 G90\nG0 X0 Y0 Z1\n{line}\n", "s.ngc")
+    blk = prog.blocks[-1]
+    assert blk.end[2] == pytest.approx(z)
+    assert blk.text == line + "\n"
+    if "X" in line:
+        assert blk.end[0] == pytest.approx(0.15)
+
+
+def test_blanks_do_not_hide_a_real_error():
+    from nurbspost.core.errors import InputError
+    with pytest.raises(InputError, match="s.ngc:2"):
+        read_program("G21\nG1 X1..2\n", "s.ngc")
+
+
+def test_grbl_dollar_commands_pass_through_and_unanchor(tmp_path):
+    """``$H`` (homing), ``$X``, ``$J=..`` (qa s8-5) are kept as written; the moves right after
+    ``$H`` are not fitted until the axes are stated again."""
+    text = ("$H\n$X\nG21 G90\nG0 X20 Y0 Z1\nG1 Z0 F500\n" + "\n".join(_arc_lines()) +
+            "\n$J=G91 X10 F100\nG0 Z5\nM30\n")
+    out = _fit(tmp_path, text)
+    assert out.splitlines()[:2] == ["$H", "$X"]
+    assert "$J=G91 X10 F100" in out.splitlines()
+    assert "G06.2" in out
+    prog = read_program("G21 G90\nG0 X0 Y0 Z1\n$H\nG91 G1 X1 F100\nX1\n", "d.nc")
+    assert not any(b.fittable for b in prog.blocks)
+
+
+@pytest.mark.parametrize("statement", ["N12 G64 SOFT", "G61 FFWON", "G1 G64 SOFT",
+                                       "N5 G90 G17 G64 SOFT"])
+def test_statement_lines_with_path_codes_do_not_stop_the_fit(tmp_path, statement):
+    """qa s8-6: ``N12 G64 SOFT`` (an NX/hyperMILL Sinumerik header) left the path mode
+    undecided, and nothing of the program was fitted."""
+    assert "G06.2" in _fit(tmp_path, _program([statement]))
+
+
+def test_statement_line_units_are_applied_but_not_under_control_flow():
+    prog = read_program("G21 G90\nG700 SOFT\nG1 X1 F10\n", "u.mpf")
+    assert prog.blocks[-1].state.units == "G20"
+    assert prog.blocks[-1].end[0] == pytest.approx(25.4)
+    from nurbspost.gcode.interpreter import _Interpreter
+    it = _Interpreter("c.mpf")
+    blocks = list(it.blocks(["G21 G90\n", "IF R1==1 G91\n", "G1 X1 F10\n"]))
+    assert "distance" in it.undecided and not blocks[-1].fittable
