@@ -51,8 +51,10 @@ ds_option = click.option(
     help="Arc-length step of the scheduler's path grid, mm.")
 
 
-def analyze_files(program_path, machine, settings, quiet, label="scheduling"):
-    prog = read_program_file(program_path)
+def analyze_files(program_path, machine, settings, quiet, label="scheduling", prog=None):
+    """``analyze_program`` of the file ``program_path`` (``prog``: the program, read already)."""
+    if prog is None:
+        prog = read_program_file(program_path)
     try:
         n = len(cutting_path(prog).runs) if not quiet else 0
         # the compiled kernels (the same figures) only where loading them pays
@@ -91,6 +93,8 @@ def analyze_command(program, machine_file, as_json, fitted, tol, controller, jer
     settings = Settings(tol=tol, ds=ds, jerk=jerk, exact_stop=not no_exact_stop,
                         controller=controller, rotary_limits=not no_rotary_limits)
     ctl = settings.controller_for(machine)
+    # both programs read before the long scheduling: a bad FITTED fails at once
+    prog_b = read_program_file(fitted) if fitted is not None else None
     a = analyze_files(program, machine, settings, quiet)
     if fitted is None:
         if as_json:
@@ -101,7 +105,7 @@ def analyze_command(program, machine_file, as_json, fitted, tol, controller, jer
             for line in table_lines([("value", a.metrics)]):
                 click.echo(line)
         return
-    b = analyze_files(fitted, machine, settings, quiet)
+    b = analyze_files(fitted, machine, settings, quiet, prog=prog_b)
     r = ratios(a.metrics, b.metrics)
     if as_json:
         click.echo(to_json({"original": dict(a.metrics, program=program),

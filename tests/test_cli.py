@@ -301,3 +301,21 @@ def test_unwritable_report_writes_nothing(tmp_path, helix_program, kind):
     r = run(args[:-1] + [str(tmp_path / "r.json")] + extra.get(kind, []))
     assert r.exit_code == 0, r.output
     assert json.loads((tmp_path / "r.json").read_text())["input_lines"] > 0
+
+
+def test_analyze_reads_the_compared_program_before_scheduling(tmp_path, monkeypatch):
+    """A missing or malformed --compare FITTED fails at once (exit 1), not after the
+    original's whole schedule."""
+    import nurbspost.cli.analyze as cli_analyze
+
+    def no_schedule(*args, **kwargs):
+        raise AssertionError("scheduled before the compared program was read")
+
+    monkeypatch.setattr(cli_analyze, "analyze_program", no_schedule)
+    src = tmp_path / "a.nc"
+    src.write_text("G21 G90\nG0 X0 Y0\nG1 X1 F100\nM30\n")
+    bad = tmp_path / "b.nc"
+    bad.write_text("G21\nG1 X1..2\n")
+    for other, msg in ((tmp_path / "missing.nc", "No such file"), (bad, "b.nc:2")):
+        r = CliRunner().invoke(cli, ["analyze", str(src), "--compare", str(other)])
+        assert r.exit_code == 1 and msg in r.output, r.output
