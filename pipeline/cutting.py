@@ -30,6 +30,9 @@ from ..core.errors import InputError
 from ..core.path import Arc, Line
 from ..gcode.verify import FEED_MOTIONS
 
+CURVE_BODY_MOTIONS = frozenset({"G6.2", "G5.2", "BSPLINE"})
+"""Motions of the blocks inside a multi-block curve (G06.2, LinuxCNC G5.2 .. G5.3, Sinumerik
+BSPLINE): they carry no element of their own, and the run goes on through them."""
 STOP_GCODES = frozenset({"G4", "G28", "G28.1", "G30", "G30.1", "G53", "G10"})
 """G codes of a non-motion block that stop the motion (dwell, homing, machine coordinates, offsets)."""
 GAP_MM = 1e-3
@@ -122,8 +125,8 @@ def cutting_path(program) -> CuttingPath:
             continue
         e = b.element
         if e is None:
-            if m == "G6.2":  # a control point / knot block inside a curve: the last one has it
-                continue
+            if m in CURVE_BODY_MOTIONS:  # a control point / knot block inside a curve: the
+                continue                 # block that ends the curve has it
             flush()  # a feed move between unknown coordinates
             continue
         L = _element_length(e)

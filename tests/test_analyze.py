@@ -173,6 +173,25 @@ G1 X0 Y20
     assert m["cycle_time_s"] > 0 and m["cycle_time_exact_stop_s"] >= m["cycle_time_s"]
 
 
+@pytest.mark.parametrize("fmt", ["g5.2", "bspline", "g5", "g06.2"])
+def test_multi_block_curves_do_not_split_the_run(tmp_path, fmt):
+    """qa s8-7: every G5.2 curve began a new cutting run (an exact stop the control never
+    makes): its control-point blocks carry no element, which ended the run for every curve
+    kind but G06.2. A fitted profile is one run in every dialect, as its G01 original is."""
+    t = np.linspace(0, 1.5 * np.pi, 301)
+    pts = np.c_[30 * np.cos(t), 20 * np.sin(t), np.zeros_like(t)]
+    src = tmp_path / "e.nc"
+    src.write_text(g01_program(pts))
+    out = tmp_path / f"e.{fmt}"
+    r = CliRunner().invoke(cli, ["fit", str(src), "-o", str(out), "--format", fmt, "-q"])
+    assert r.exit_code == 0, r.output
+    fitted = read_program(out.read_text(), out.name)
+    assert sum(b.element is not None and b.motion != "G1" and b.motion != "G0"
+               for b in fitted.blocks) >= 1             # curves were written
+    assert len(an.cutting_path(read_program(src.read_text(), "e.nc")).runs) == 1
+    assert len(an.cutting_path(fitted).runs) == 1
+
+
 def test_combined_figures_match_profile_metrics_on_one_run():
     pts = circle_points(15.0, 300, 3)
     prog = read_program(g01_program(pts, feed=4000.0), "c.nc")
