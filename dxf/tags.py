@@ -101,6 +101,7 @@ def check_tags(filename: str, text: str) -> dict:
     polyline = None           # line of a POLYLINE whose VERTEX list is not ended by SEQEND
     variable = None           # (name, codes seen) of the header variable being read
     seen_eof = False
+    sort_entry = None         # in a SORTENTSTABLE: False, or the line of a 331 awaiting its 5
     n = len(lines)
     i = 0
 
@@ -130,7 +131,26 @@ def check_tags(filename: str, text: str) -> dict:
             if not math.isfinite(v) or (kind == "int" and abs(v) >= 2.0 ** 63):
                 raise InputError(filename, i + 2, f"invalid DXF: group code {code}: value "
                                                   f"{value[:20]!r} out of range")
-        elif code == 0:
+        if sort_entry is not None and code != 0:
+            # a SORTENTSTABLE's table (after its subclass marker and owner 330): pairs of
+            # 331 entity handle, 5 its sort handle (ezdxf's load_table)
+            if sort_entry == "head":
+                if code == 100 and value == "AcDbSortentsTable":
+                    sort_entry = "owner"
+            elif sort_entry == "owner" and code == 330:
+                sort_entry = False
+            elif sort_entry is False or sort_entry == "owner":
+                if code != 331:
+                    fail(i + 1, f"SORTENTSTABLE: group code {code} where an entry's handle "
+                                "(331) belongs")
+                sort_entry = i + 1
+            else:
+                if code != 5:
+                    fail(i + 1, f"SORTENTSTABLE entry of line {sort_entry}: group code {code} "
+                                "where its sort handle (5) belongs")
+                sort_entry = False
+        if code == 0:
+            sort_entry = "head" if value == "SORTENTSTABLE" else None
             entity_line = i + 2
             if variable is not None and not variable[1]:
                 fail(variable[2], f"header variable {variable[0][:20]} without a value")

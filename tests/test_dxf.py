@@ -569,3 +569,28 @@ def test_conic_nurbs_exact():
     assert np.allclose(c.start, [1 + 4 * math.cos(0.3), 2 + 2 * math.sin(0.3), 3])
     assert np.allclose(c.end, [1 + 4 * math.cos(0.3 - 4), 2 + 2 * math.sin(0.3 - 4), 3])
     assert t.size == 1001
+
+
+@pytest.mark.parametrize("corrupt, line_of", [("331", "second 331"), ("330", "stray 330")])
+def test_broken_sortentstable_names_its_line(tmp_path, corrupt, line_of):
+    """fuzz seed 808 dxf #35: a SORTENTSTABLE entry whose sort handle (5) was replaced gave
+    ezdxf's 'Invalid sort handle code 331, expected 5' without a line; the pre-scan now names
+    the line of the tag that breaks the 331/5 pairs."""
+    doc = ezdxf.new("R2010")
+    msp = doc.modelspace()
+    a = msp.add_line((0, 0), (10, 0))
+    b = msp.add_line((10, 0), (10, 10))
+    msp.set_redraw_order({a.dxf.handle: "FF", b.dxf.handle: "FE"})
+    good = tmp_path / "good.dxf"
+    doc.saveas(good)
+    read_dxf(good)                                   # the valid table reads
+    lines = good.read_text().splitlines()
+    start = next(i for i in range(0, len(lines), 2)
+                 if lines[i].strip() == "0" and lines[i + 1].strip() == "SORTENTSTABLE")
+    first_331 = next(i for i in range(start, len(lines), 2) if lines[i].strip() == "331")
+    lines[first_331 + 2] = corrupt.rjust(3)          # the entry's 5 becomes another code
+    bad = tmp_path / "bad.dxf"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError) as err:
+        read_dxf(bad)
+    assert err.value.line == first_331 + 3 and "SORTENTSTABLE" in str(err.value)
