@@ -10,7 +10,7 @@ from ..gcode.reader import find_chains, read_program
 from ..pipeline.fit import dxf_program, fit_path, fit_program, fitted_dxf
 from ..pipeline.hooks import copy_on_failure, failure_message
 from ..pipeline.options import FitOptions, program_format
-from ..pipeline.report import copied_report
+from ..pipeline.report import copied_report, kept_reasons
 from .options import (contour_tol_option, fit_options, five_axis_options, jobs_option,
                       output_option, progress, quiet_option, read_input_text, tol_option, wired,
                       write_outputs)
@@ -105,8 +105,14 @@ def _count_lines(path: str) -> int:
 
 
 def _summary(input, r) -> None:
+    kept = kept_reasons(r.get("regions") or ())
+    why = ""
+    if kept:
+        why = "; regions kept as G01: " + ", ".join(f"{n} {reason}" for reason, n in kept[:4])
+        if len(kept) > 4:
+            why += f", {sum(n for _, n in kept[4:])} other"
     click.echo(f"{input}: {r['input_lines']} -> {r['output_lines']} lines, "
                f"{r['nurbs_curves']} curves, {r['control_points']} control points for "
                f"{r['points_in']} points, max deviation {1e3 * r['max_deviation_mm']:.3f} um, "
                f"path {1e3 * r['max_path_deviation_mm']:.3f} um, "
-               f"{r['seconds']:.2f} s", err=True)
+               f"{r['seconds']:.2f} s{why}", err=True)

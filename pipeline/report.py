@@ -150,3 +150,30 @@ def _check(obj: dict, keys: dict, prefix: str) -> list[str]:
         if not ok:
             out.append(f"{prefix}{key} is {type(value).__name__}, not {typ.__name__}")
     return out
+
+
+def kept_reason(region: dict) -> str | None:
+    """Why a report region stayed G01, in a few words (None for a region written as a
+    curve): ``"more lines"`` (the curve would not be shorter), ``"no curve within tol"``, the
+    dialect's or the rotary fit's own reason, ..."""
+    kept = region.get("kept_g01")
+    if not kept:
+        return None
+    if isinstance(kept, str):
+        return kept.split(" (")[0]
+    rule = region.get("rule") or ""
+    if "the smallest curve takes" in rule or "the curve takes" in rule:
+        return "more lines"
+    if rule.startswith("G01: no curve holds tol") or region.get("interpolant_fails"):
+        return "no curve within tol"
+    return rule[5:] if rule.startswith("G01: ") else (rule or "kept")
+
+
+def kept_reasons(regions) -> list[tuple[str, int]]:
+    """``(reason, regions)`` of the regions kept G01 (:func:`kept_reason`), most first."""
+    counts: dict[str, int] = {}
+    for r in regions:
+        why = kept_reason(r)
+        if why is not None:
+            counts[why] = counts.get(why, 0) + 1
+    return sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))

@@ -319,3 +319,22 @@ def test_analyze_reads_the_compared_program_before_scheduling(tmp_path, monkeypa
     for other, msg in ((tmp_path / "missing.nc", "No such file"), (bad, "b.nc:2")):
         r = CliRunner().invoke(cli, ["analyze", str(src), "--compare", str(other)])
         assert r.exit_code == 1 and msg in r.output, r.output
+
+
+def test_summary_says_why_regions_stayed_g01(tmp_path):
+    """A fit that writes no curve says why on stderr: a 3-D chain under --format g5.2 (G5.2 is
+    XY only) and short zig-zag regions no curve makes shorter."""
+    from nurbspost.pipeline.report import kept_reason
+
+    t = np.linspace(0, np.pi, 121)
+    pts = np.c_[20 * np.cos(t), 20 * np.sin(t), 0.5 * t]
+    src = tmp_path / "h.nc"
+    src.write_text(g01_program(pts))
+    r = CliRunner().invoke(cli, ["fit", str(src), "-o", str(tmp_path / "o.ngc"),
+                                 "--format", "g5.2"])
+    assert r.exit_code == 0
+    assert "0 curves" in r.output and "regions kept as G01:" in r.output
+    assert "g5.2: Z motion" in r.output
+    assert kept_reason({"kept_g01": True, "rule": "G01: 2 lines, the smallest curve takes 8"}) \
+        == "more lines"
+    assert kept_reason({"rule": "curve: 12 lines for 102"}) is None
