@@ -1,0 +1,148 @@
+"""QA regression tests (session 8): bugs found by the independent checker (qa) and fixed by
+their owners. Each test checks the written bytes and exit codes itself."""
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from nurbspost.cli.main import cli
+
+
+def _fit(tmp_path, lines, *args, name="p.nc"):
+    src = tmp_path / name
+    src.write_text("\n".join(lines) + "\n")
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q", *args])
+    return r
+
+
+def _noisy_sine(scale=1.0, decimals=3):
+    """801 points of a sine with 2 um noise (times ``scale``): a fit that uses the tolerance."""
+    rng = np.random.default_rng(8)
+    x = np.linspace(0, 40, 801)
+    y = 3 * np.sin(x / 4) + 0.002 * rng.standard_normal(x.size)
+    return [f"X{a * scale:.{decimals}f} Y{b * scale:.{decimals}f}" for a, b in zip(x, y)][1:]
+
+
+@pytest.mark.parametrize("units", ["G70", "G700"])
+def test_a_sinumerik_inch_program_is_fitted_in_inch(tmp_path, units):
+    """10:28 qa FINDING s8-1: Sinumerik ``G70`` / ``G700`` (inch) was ignored: the chain after
+    it was fitted as mm (tol 0.005 in program units = 0.127 mm at the machine) and written at
+    3 decimals. The program fitted under G70/G700 is the one fitted under G20, byte for byte
+    apart from that line."""
+    pts = _noisy_sine(1 / 25.4, 4)
+    head = ["; sinumerik", "N10 G90 G17 G54", "N20 T=\"BALL6\"", "N30 M6"]
+    tail = ["N40 G0 X0 Y0 Z.1", "N50 G1 Z0 F20"] + pts + ["G0 Z.2", "M30"]
+    a = _fit(tmp_path, head + [units] + tail, name="a.mpf")
+    b = _fit(tmp_path, head + ["G20"] + tail, name="b.mpf")
+    assert a.exit_code == 0 and b.exit_code == 0, (a.output, b.output)
+    assert any(s.startswith("G06.2") for s in b.output.splitlines())
+    assert a.output.replace(f"\n{units}\n", "\nG20\n", 1) == b.output
+
+
+@pytest.mark.parametrize("frame", ["ASCALE X3 Y3", "SCALE X3 Y3"])
+def test_a_sinumerik_scale_frame_stops_the_fit(tmp_path, frame):
+    """10:28 qa FINDING s8-2: ``ASCALE X3 Y3`` / ``SCALE X3 Y3`` (a programmable frame that
+    scales the path) was ignored: the curve, 4.96 um off in program space, was 14.9 um off at
+    the machine. Under the frame the chain stays as written; without it, it is fitted."""
+    pts = _noisy_sine()
+    head = ["; sinumerik", "N10 G71 G90 G17 G54", "N35 CYCLE832(0.005,_FINISH,1)"]
+    tail = ["N40 G0 X0 Y0 Z1", "N50 G1 Z0 F500"] + pts + ["G0 Z5", "M30"]
+    lines = head + [frame] + tail
+    r = _fit(tmp_path, lines, name="s.mpf")
+    assert r.exit_code == 0, r.output
+    assert r.output.splitlines() == lines
+    plain = _fit(tmp_path, head + tail, name="t.mpf")
+    assert any(s.startswith("G06.2") for s in plain.output.splitlines())
+
+
+def _quarter(n=60, r=20.0):
+    t = np.linspace(0, np.pi / 2, n)
+    return [f"X{r * np.cos(a):.3f} Y{r * np.sin(a):.3f}" for a in t[1:]]
+
+
+def _half_after(n=60, r=20.0):
+    t = np.linspace(np.pi / 2, np.pi, n)
+    return [f"X{r * np.cos(a):.3f} Y{r * np.sin(a):.3f}" for a in t[1:] if r * np.cos(a) < -5.01]
+
+
+@pytest.mark.parametrize("word", [",R2.", ",C1."])
+def test_a_fanuc_corner_word_is_kept_not_refused(tmp_path, word):
+    """10:28 qa FINDING s8-3: ``X-0.1 Y20.0 ,R2.`` (Fanuc/Haas corner rounding, ``,C``
+    chamfer) was refused with "unexpected character ','" and exit 1: nothing fitted. The line
+    and the move after it (the control rounds the corner between them) stay as written, in
+    order, and the chains before and after are fitted."""
+    corner = [f"X-0.1 Y20.0 {word}", "X-5. Y20."]
+    lines = (["%", "O1000", "G21 G90 G17 G54", "G0 X20. Y0. Z1.", "G1 Z0. F500."] + _quarter()
+             + corner + _half_after() + ["G0 Z5", "M30"])
+    r = _fit(tmp_path, lines)
+    assert r.exit_code == 0, r.output
+    got = r.output.splitlines()
+    i = got.index(corner[0])
+    assert got[i + 1] == corner[1]
+    assert sum(s.startswith("G06.2") for s in got) >= 2
+    assert got[i - 1] in ("G01", lines[lines.index(corner[0]) - 1])
+
+
+@pytest.mark.parametrize("plunge", ["G1 Z - 0 . 5 F 3 0 0", "G 1 Z -0 . 5 F300"])
+def test_a_signed_number_with_blanks_is_read(tmp_path, plunge):
+    """10:36 qa FINDING s8-4: ``G1 Z - 0 . 5 F300`` and ``G 1 Z -0 . 5`` (blanks are allowed
+    anywhere outside comments; LinuxCNC 2.9 runs both as a feed to Z-0.5) were refused with
+    exit 1. The line is kept and the arc after it is fitted."""
+    t = np.linspace(0, np.pi, 400)
+    arc = [f"X{30 * np.cos(a):.3f} Y{20 * np.sin(a):.3f}" for a in t]
+    lines = ["G21 G90 G94 G17", "G0 X30 Y0 Z1", plunge] + arc + ["G0 Z5", "M2"]
+    r = _fit(tmp_path, lines, name="s.ngc")
+    assert r.exit_code == 0, r.output
+    got = r.output.splitlines()
+    assert got[:3] == lines[:3]
+    assert sum(s.startswith("G06.2") for s in got) >= 1 and len(got) < len(lines) // 4
+
+
+def test_a_grbl_dollar_line_is_kept(tmp_path):
+    """10:36 qa FINDING s8-5: a grbl system line ``$H`` (homing) was refused with
+    "unexpected character '$'" and exit 1. It is kept as written; the chain after the anchoring
+    rapid is fitted."""
+    t = np.linspace(0, np.pi, 400)
+    arc = [f"X{30 * np.cos(a):.3f} Y{20 * np.sin(a):.3f}" for a in t]
+    lines = ["$H", "G21 G90 G94 G17", "G0 X30 Y0 Z1", "G1 Z-0.5 F300"] + arc + ["G0 Z5", "M2"]
+    r = _fit(tmp_path, lines, name="g.nc")
+    assert r.exit_code == 0, r.output
+    got = r.output.splitlines()
+    assert got[:4] == lines[:4]
+    assert sum(s.startswith("G06.2") for s in got) >= 1
+
+
+@pytest.mark.parametrize("statement", ["N12 G64 SOFT", "N12 G64 FFWON", "N12 G61 SOFT"])
+def test_a_sinumerik_path_statement_does_not_stop_all_fitting(tmp_path, statement):
+    """10:36 qa FINDING s8-6: a Sinumerik header line ``N12 G64 SOFT`` left the path mode
+    undecided to the end of the program (no plain ``G64`` follows in NX/hyperMILL posts): 920
+    lines in, 920 out, nothing fitted, no message. The chain after it is fitted as after a
+    plain ``N12 SOFT``."""
+    t = np.linspace(0, 2 * np.pi, 400)
+    ring = [f"N{100 + i * 2} X{30 + 8 * np.cos(a):.3f} Y{20 + 8 * np.sin(a):.3f}"
+            for i, a in enumerate(t)]
+    lines = (["; NX / SINUMERIK 840D", "N10 G40 G17 G710 G94 G90 G60 G601 FNORM", statement,
+              "N14 T=\"BALL6\" M6", "N16 D1", "N18 CYCLE832(0.005,_FINISH,1)",
+              "N20 G0 G54 X38. Y20. Z15.", "N22 G1 Z0. F2400."] + ring[1:] + ["N99 M30"])
+    r = _fit(tmp_path, lines, name="n.mpf")
+    assert r.exit_code == 0, r.output
+    got = r.output.splitlines()
+    assert got[:8] == lines[:8]
+    assert sum(s.startswith("G06.2") for s in got) >= 1 and len(got) < len(lines) // 4
+
+
+@pytest.mark.parametrize("mode", ["CT X-20 Y0", "ASPLINE X-1 Y19.97"])
+def test_a_sinumerik_modal_motion_word_is_not_fitted_as_g1(tmp_path, mode):
+    """10:28 qa FINDING s8-2 (minor): ``CT`` (tangential circle) and ``ASPLINE`` are modal
+    motion words: the ``X.. Y..`` lines after them are arcs / spline points on the control, and
+    were read and fitted as G1. They stay as written until a ``G1`` (the chain before is
+    fitted)."""
+    after = _half_after()
+    lines = (["; sinumerik", "N10 G71 G90 G17 G54", "N40 G0 X20 Y0 Z1", "N50 G1 Z0 F500"]
+             + _quarter() + [mode] + after + ["G0 Z5", "M30"])
+    r = _fit(tmp_path, lines, name="c.mpf")
+    assert r.exit_code == 0, r.output
+    got = r.output.splitlines()
+    i = got.index(mode)
+    assert got[i:] == lines[lines.index(mode):]
+    assert any(s.startswith("G06.2") for s in got[:i])
