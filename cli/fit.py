@@ -111,6 +111,12 @@ def _summary(input, r) -> None:
         why = "; regions kept as G01: " + ", ".join(f"{n} {reason}" for reason, n in kept[:4])
         if len(kept) > 4:
             why += f", {sum(n for _, n in kept[4:])} other"
+    tools = [t.get("reason") or "" for t in r.get("tool_chains") or () if t.get("decision") == "keep"]
+    if tools:
+        why += f"; {len(tools)} tool chain{'s' if len(tools) > 1 else ''} kept as written"
+        common = max(set(tools), key=tools.count)
+        if common:
+            why += f" ({tools.count(common)}: {common})"
     click.echo(f"{input}: {r['input_lines']} -> {r['output_lines']} lines, "
                f"{r['nurbs_curves']} curves, {r['control_points']} control points for "
                f"{r['points_in']} points, max deviation {1e3 * r['max_deviation_mm']:.3f} um, "

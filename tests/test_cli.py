@@ -338,3 +338,16 @@ def test_summary_says_why_regions_stayed_g01(tmp_path):
     assert kept_reason({"kept_g01": True, "rule": "G01: 2 lines, the smallest curve takes 8"}) \
         == "more lines"
     assert kept_reason({"rule": "curve: 12 lines for 102"}) is None
+
+
+def test_summary_names_tool_chains_kept_as_written(tmp_path):
+    """A five-axis chain in G93 is kept (G06.2 is refused in G93): the summary says so."""
+    lines = ["G21 G90 G94", "G0 X0 Y0 Z5 A0", "G93"]
+    for i in range(1, 60):
+        lines.append(f"G1 X{i * 0.5:.3f} Y{0.2 * np.sin(i / 5):.3f} Z0 A{i * 0.5:.3f} F{600 + i}")
+    lines += ["G94", "M30"]
+    src = tmp_path / "r.nc"
+    src.write_text("\n".join(lines) + "\n")
+    r = CliRunner().invoke(cli, ["fit", str(src), "-o", str(tmp_path / "o.nc")])
+    assert r.exit_code == 0, r.output
+    assert "tool chain kept as written" in r.output and "G93" in r.output
