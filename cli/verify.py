@@ -25,7 +25,25 @@ def print_verification(v, as_json: bool) -> None:
     click.echo(f"NURBS curves in fitted       {v.nurbs_curves}")
     click.echo(f"non-motion lines missing     {len(v.missing_lines)}"
                + (f" (first at line {v.missing_lines[0]})" if v.missing_lines else ""))
+    if v.feeds is None:
+        click.echo("feeds and rapids             not compared")
+    else:
+        click.echo(f"feed / rapid mismatches      {v.feeds['mismatches']} "
+                   f"({v.feeds['checked']} cutting points compared)")
+        for m in v.feeds["first"]:
+            if m["kind"] == "rapid":
+                click.echo(f"  fitted line {m['fitted_line']}: cuts across a rapid of the "
+                           f"original (before its line {m['original_line']})")
+            else:
+                click.echo(f"  fitted line {m['fitted_line']}: feed {_feed(m['fitted_feed'])}, "
+                           f"original line {m['original_line']}: {_feed(m['original_feed'])}")
     click.echo("OK" if v.ok else "FAILED")
+
+
+def _feed(f) -> str:
+    if f is None:
+        return "unknown"
+    return f"F{-f:g} mm/rev" if f < 0 else f"F{f:g} mm/min"
 
 
 @click.command("verify")
@@ -41,7 +59,8 @@ def verify_command(original, fitted, tol, contour_tol, angle_tol, as_json, jobs)
     """Check FITTED against ORIGINAL: every cutting point within --tol of the fitted path,
     every point of the fitted path within --contour-tol of the original polyline (default
     --tol + 0.010), every rotary axis within --angle-tol degrees at the matched points, every non-motion line
-    kept in order. Exit 1 when not."""
+    kept in order, every stretch of the fitted path at the feed of the original moves it
+    covers and no cut across a rapid of the original. Exit 1 when not."""
     v = verify_files(original, fitted, tol, contour_tol, angle_tol=angle_tol, jobs=jobs)
     print_verification(v, as_json)
     if not v.ok:

@@ -61,10 +61,29 @@ def path_polylines(elements, resolution: float = 1e-5) -> list[np.ndarray]:
     return np.split(allpts[keep], cuts)
 
 
+PIECES_BUDGET = 1 << 22
+"""Most pieces :class:`Segments` cuts its segments into beyond one per segment: where
+``max_seg`` would give more (a segment of 10^12 mm, a program whose numbers are out of any
+machine's range), the pieces are made longer, as many as the budget allows. The distances stay
+exact (only the query radii grow); ordinary programs never reach it."""
+
+
+def _pieces(length, max_seg) -> np.ndarray:
+    """Pieces per segment of ``length``: ``ceil(length / max_seg)``, at least 1, the total
+    kept within ``len(length) + PIECES_BUDGET`` (a non-finite length: one piece)."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        q = np.where(np.isfinite(length), length / max_seg, 0.0)
+        total = float(np.sum(np.ceil(q))) if len(q) else 0.0
+        if total > PIECES_BUDGET:
+            q = q * (PIECES_BUDGET / total)
+        return np.maximum(1, np.ceil(q).astype(np.int64))
+
+
 def _split_long(a, b, max_seg):
-    """Segments ``a[i] -> b[i]`` cut into pieces no longer than ``max_seg``."""
+    """Segments ``a[i] -> b[i]`` cut into pieces no longer than ``max_seg`` (longer where
+    there would be more than :data:`PIECES_BUDGET`)."""
     length = np.linalg.norm(b - a, axis=1)
-    k = np.maximum(1, np.ceil(length / max_seg).astype(np.int64))
+    k = _pieces(length, max_seg)
     if np.all(k == 1):
         return a, b
     rep = np.repeat(np.arange(len(a)), k)
@@ -102,7 +121,7 @@ class Segments:
         valid[ends[:-1]] = False  # no segment from the end of one polyline to the next
         self.A, self.B = self.verts[:-1][valid], self.verts[1:][valid]
         length = np.linalg.norm(self.B - self.A, axis=1)
-        k = np.maximum(1, np.ceil(length / max_seg).astype(np.int64))
+        k = _pieces(length, max_seg)
         self.orig = np.repeat(np.arange(len(self.A)), k)
         self.a, self.b = _split_long(self.A, self.B, max_seg)
         self._trees = None
@@ -129,7 +148,8 @@ class Segments:
         a, b = self.a, self.b
         if self._trees is None:
             length = np.linalg.norm(b - a, axis=1)
-            cls = np.floor(np.log2(np.maximum(length, 1e-12))).astype(np.int64)
+            cls = np.floor(np.log2(np.clip(np.nan_to_num(length, nan=1e308, posinf=1e308),
+                                           1e-12, None))).astype(np.int64)
             mids = 0.5 * (a + b)
             classes = []
             for c in np.unique(cls):

@@ -1,5 +1,5 @@
 """A path sampled once for the sweep check (:mod:`nurbspost.core.sweep`): one polyline, with a
-chord-error bound, owner element and parameters per chord."""
+chord-error bound, owner element, parameters, feed and line per chord."""
 
 from __future__ import annotations
 
@@ -24,6 +24,9 @@ class SampledPath:
     (False across a gap between two elements that do not join), lies within ``sag[k]`` of its
     element, belongs to ``elements[owner[k]]`` (-1: a straight move) between the element's
     parameters ``u0[k]`` and ``u1[k]``. ``node[i]`` marks element ends (the cutting points).
+    ``feed[k]`` (optional) is the feed of the move chord ``k`` belongs to, as the builder was
+    given it (:func:`nurbspost.gcode.verify.summarize`: mm/min, ``-mm/rev`` under G95, nan
+    where unknown and on the gaps); ``line[k]`` the line of that move (0 on the gaps).
     """
 
     verts: np.ndarray
@@ -34,6 +37,8 @@ class SampledPath:
     u1: np.ndarray
     node: np.ndarray
     elements: list
+    feed: np.ndarray | None = None
+    line: np.ndarray | None = None
 
     def __len__(self):
         return len(self.verts)
@@ -50,7 +55,10 @@ class SampledPath:
         has ``owner`` -1, ``u0`` 0, ``u1`` 1, ``sag`` 0 everywhere: half its bytes), the same
         bits back (handed between processes: ``verify`` on two cores)."""
         arrays = tuple(_packed(getattr(self, name)) for name in _ARRAYS)
-        return (_unpacked_path, (arrays, self.elements, self.__dict__.get("cum_length")))
+        extra = tuple(None if getattr(self, name) is None else _packed(getattr(self, name))
+                      for name in _EXTRA)
+        return (_unpacked_path, (arrays, self.elements, self.__dict__.get("cum_length"),
+                                 extra))
 
     def polylines(self) -> list:
         """The polylines of the path (split at the invalid chords)."""
@@ -59,14 +67,15 @@ class SampledPath:
 
 
 _ARRAYS = ("verts", "valid", "sag", "owner", "u0", "u1", "node")
+_EXTRA = ("feed", "line")
 
 
 def _packed(a: np.ndarray):
     """``a``, or ``(dtype, first value, length)`` for a 1-D array whose items all have the
     bits of its first (a sign of zero or a nan is kept)."""
-    if a.ndim != 1 or len(a) < 2 or a.dtype.itemsize not in (1, 8):
+    if a.ndim != 1 or len(a) < 2 or a.dtype.itemsize not in (1, 4, 8):
         return a
-    bits = a.view(np.int64 if a.dtype.itemsize == 8 else np.int8)
+    bits = a.view({8: np.int64, 4: np.int32, 1: np.int8}[a.dtype.itemsize])
     if not bool((bits == bits[0]).all()):
         return a
     return (a.dtype.str, a[:1].copy(), len(a))
@@ -79,8 +88,9 @@ def _unpacked(p) -> np.ndarray:
     return p
 
 
-def _unpacked_path(arrays, elements, cum_length):
-    path = SampledPath(*(_unpacked(p) for p in arrays), elements)
+def _unpacked_path(arrays, elements, cum_length, extra=(None, None)):
+    path = SampledPath(*(_unpacked(p) for p in arrays), elements,
+                       *(None if p is None else _unpacked(p) for p in extra))
     if cum_length is not None:
         path.__dict__["cum_length"] = cum_length   # the cached_property's value, kept
     return path
@@ -115,6 +125,8 @@ def _chord_sag(el, u, pts) -> np.ndarray:
     raise TypeError(f"no chord-error bound for {type(el).__name__}")
 
 
+_NAN = float("nan")
+
 FLUSH = 1 << 16
 """Straight moves gathered before they go into one array (bounds the list of reader arrays)."""
 BATCH = 1 << 11
@@ -124,7 +136,7 @@ BACKGROUND_BATCH = 1 << 9
 ``background``): smaller, so that little is left to sample when the reading ends."""
 
 
-def _element_chunk(k, u, pts, sag, prev) -> dict:
+def _element_chunk(k, u, pts, sag, prev, feed=float("nan"), line=0) -> dict:
     """The chunk of element ``k`` sampled at ``u`` (points ``pts``, chord bounds ``sag``),
     after the vertex ``prev`` (or None)."""
     joined_first = prev is not None and bool(np.all(np.abs(pts[0] - prev) <= JOIN_MM))
@@ -132,7 +144,8 @@ def _element_chunk(k, u, pts, sag, prev) -> dict:
     node = np.zeros(n, dtype=bool)
     node[[0, -1]] = True
     return dict(verts=pts, joined_first=joined_first, sag=sag,
-                owner=np.full(n - 1, k, dtype=np.int64), u0=u[:-1], u1=u[1:], node=node)
+                owner=np.full(n - 1, k, dtype=np.int64), u0=u[:-1], u1=u[1:], node=node,
+                feed=feed, line=line)
 
 
 class PathBuilder:
@@ -146,7 +159,10 @@ class PathBuilder:
     function waiting for its outcome (:func:`nurbspost.pipeline.beside.in_thread`, or a
     one-thread executor's ``lambda fn: ex.submit(fn).result``); the batches of plain cubics
     are then sampled there while the caller goes on reading (the compiled loops release the
-    GIL), each into its own chunks, so the path is the same array for array."""
+    GIL), each into its own chunks, so the path is the same array for array.
+
+    Each move may come with its ``feed`` and ``line`` (the path's :attr:`SampledPath.feed`
+    and :attr:`SampledPath.line`; nan and 0 when not given)."""
 
     def __init__(self, sag_tol: float = SAG_MM, background=None):
         self.sag_tol = sag_tol
@@ -155,47 +171,56 @@ class PathBuilder:
         self._waits: list = []          # batches sampled in the background, in order
         self._singles: list = []        # vertices of lines since the last chunk (arrays)
         self._joined: list = []         # per single vertex: chord from the previous vertex
+        self._sfeed: list = []          # per single vertex: that chord's feed and line
+        self._sline: list = []
         self._chunks: list = []         # finished pieces: dicts of arrays
         self._prev = None               # the last vertex (array) or None
         self._prev_xyz = None
         self._pending: list = []        # chunks of plain cubics not sampled yet
         self.elements: list = []
 
-    def line(self, start, end) -> None:
+    def line(self, start, end, feed=_NAN, line=0) -> None:
         prev = self._prev if self._prev is not None else self._prev_xyz
         if start is not prev and (prev is None or not _same(start, prev)):
             self._singles.append(start)
             self._joined.append(False)
+            self._sfeed.append(_NAN)
+            self._sline.append(0)
         self._singles.append(end)
         self._joined.append(True)
+        self._sfeed.append(feed)
+        self._sline.append(line)
         self._prev = end
         self._prev_xyz = None
         if len(self._singles) >= FLUSH:   # the reader's arrays go into one array at a time
             self._flush()
 
-    def lines(self, start, ends) -> None:
+    def lines(self, start, ends, feed=_NAN, line=0) -> None:
         """Straight moves from ``start`` through every row of ``ends`` ((m, >= 3), a run of
-        the reader read as an array): the same path as :meth:`line` for each move."""
+        the reader read as an array, on the consecutive lines from ``line``, all at ``feed``):
+        the same path as :meth:`line` for each move."""
         prev = self._prev if self._prev is not None else self._prev_xyz
         if start is not prev and (prev is None or not _same(start, prev)):
             self._singles.append(start)
             self._joined.append(False)
+            self._sfeed.append(_NAN)
+            self._sline.append(0)
         self._flush()
         v = np.ascontiguousarray(ends[:, :3], dtype=float)
         m = len(v)
         self._chunks.append(dict(verts=v, joined=np.ones(m, dtype=bool), sag=np.zeros(m - 1),
                                  owner=np.full(m - 1, -1, dtype=np.int64),
                                  u0=np.zeros(m - 1), u1=np.ones(m - 1),
-                                 node=np.ones(m, dtype=bool)))
+                                 node=np.ones(m, dtype=bool), feed=feed, line=line))
         self._prev = ends[-1]
         self._prev_xyz = v[-1]
 
-    def element(self, el) -> None:
+    def element(self, el, feed=_NAN, line=0) -> None:
         from .curve import NurbsCurve
 
         if (_sk.ENABLED and type(el) is NurbsCurve and el.kernel_tck() is not None
                 and el.ndim == 3):
-            self._pend(el)
+            self._pend(el, feed, line)
             return
         # NURBS at sag_tol (their points are refined by Newton foot points), arcs and the
         # lines and arcs of an executed G5 path at a tenth of it (cheap: analytic sagitta)
@@ -208,11 +233,11 @@ class PathBuilder:
         k = len(self.elements)
         self.elements.append(el)
         self._flush()
-        self._chunks.append(_element_chunk(k, u, pts, sag, prev))
+        self._chunks.append(_element_chunk(k, u, pts, sag, prev, feed, line))
         self._prev = None
         self._prev_xyz = pts[-1]
 
-    def _pend(self, el) -> None:
+    def _pend(self, el, feed=_NAN, line=0) -> None:
         """A plain cubic: its chunk is sampled later with others in one compiled batch
         (:func:`~nurbspost.core.sample_kernels.sample_cubics`: the same floats as
         :meth:`element`'s numpy code); its end point (what the next move's join test needs)
@@ -223,7 +248,7 @@ class PathBuilder:
         self._flush()
         t, cc, _ = el._tck
         end = _sk.end_point(t, cc)
-        chunk = {"pending": (k, el, prev)}
+        chunk = {"pending": (k, el, prev), "feed": feed, "line": line}
         self._chunks.append(chunk)
         self._pending.append(chunk)
         self._prev = None
@@ -269,7 +294,8 @@ class PathBuilder:
                 uu, pp = el.sample_by_chord(self.sag_tol)
                 pp = np.asarray(pp, dtype=float)[:, :3]
                 uu = np.asarray(uu, dtype=float)
-                c.update(_element_chunk(k, uu, pp, _chord_sag(el, uu, pp), p))
+                c.update(_element_chunk(k, uu, pp, _chord_sag(el, uu, pp), p, c["feed"],
+                                        c["line"]))
                 continue
             a, b = cl[i], cl[i + 1]
             c.update(verts=pts[a:b], joined_first=p is not None and joined[i],
@@ -290,9 +316,11 @@ class PathBuilder:
         self._chunks.append(dict(verts=v, joined=j, sag=np.zeros(m - 1),
                                  owner=np.full(m - 1, -1, dtype=np.int64),
                                  u0=np.zeros(m - 1), u1=np.ones(m - 1),
-                                 node=np.ones(m, dtype=bool)))
+                                 node=np.ones(m, dtype=bool),
+                                 feed=np.array(self._sfeed, dtype=float),
+                                 line=np.array(self._sline, dtype=np.int32)))
         self._prev_xyz = v[-1]
-        self._singles, self._joined = [], []
+        self._singles, self._joined, self._sfeed, self._sline = [], [], [], []
         # ``_prev`` (the last end, an array of the reader) stays: the next line's start is
         # usually that very array
 
@@ -303,6 +331,7 @@ class PathBuilder:
         for wait in waits:                    # every batch in the background filled in
             wait()
         verts, valid, sag, owner, u0, u1, node = [], [], [], [], [], [], []
+        feed, line = [], []
         first = True
         for c in self._chunks:
             v = c["verts"]
@@ -311,12 +340,21 @@ class PathBuilder:
                 if first:
                     j = j.copy()
                     j[0] = False
+                f, ln = c["feed"], c["line"]
+                m = len(v)
+                if type(f) is not np.ndarray:     # a run: one feed, consecutive lines
+                    f = np.full(m, f)
+                    ln = np.arange(ln, ln + m, dtype=np.int32)
                 if not first:                     # the chord into this chunk's first vertex
                     valid.append(j[:1])
                     sag.append(np.zeros(1))
                     owner.append(np.full(1, -1, dtype=np.int64))
                     u0.append(np.zeros(1))
                     u1.append(np.ones(1))
+                    feed.append(f[:1] if j[0] else np.full(1, np.nan))
+                    line.append(ln[:1] if j[0] else np.zeros(1, dtype=np.int32))
+                feed.append(f[1:])
+                line.append(ln[1:])
                 verts.append(v)
                 node.append(c["node"])
                 valid.append(j[1:])
@@ -336,8 +374,13 @@ class PathBuilder:
                         owner.append(np.full(1, -1, dtype=np.int64))
                         u0.append(np.zeros(1))
                         u1.append(np.ones(1))
+                        feed.append(np.full(1, np.nan))
+                        line.append(np.zeros(1, dtype=np.int32))
                 else:
                     nd = c["node"]
+                k = len(c["sag"])
+                feed.append(np.full(k, c["feed"]))
+                line.append(np.full(k, c["line"], dtype=np.int32))
                 verts.append(v)
                 node.append(nd)
                 valid.append(np.ones(len(c["sag"]), dtype=bool))
@@ -349,10 +392,11 @@ class PathBuilder:
         if not verts:
             z = np.zeros(0)
             return SampledPath(np.zeros((0, 3)), z.astype(bool), z, z.astype(np.int64), z, z,
-                               z.astype(bool), self.elements)
+                               z.astype(bool), self.elements, z, z.astype(np.int32))
         return SampledPath(np.vstack(verts), np.concatenate(valid).astype(bool),
                            np.concatenate(sag), np.concatenate(owner), np.concatenate(u0),
-                           np.concatenate(u1), np.concatenate(node), self.elements)
+                           np.concatenate(u1), np.concatenate(node), self.elements,
+                           np.concatenate(feed), np.concatenate(line))
 
 
 def _same(a, b) -> bool:

@@ -45,6 +45,7 @@ from . import sweep_kernels as _kernels
 from .distance import Segments, chord_deviation, segment_distances
 from .sampled import JOIN_MM, SAG_MM, PathBuilder, SampledPath  # noqa: F401  (public here too)
 from .sweep_anchors import ANCHOR_MM, anchors  # noqa: F401  (public here too)
+from .sweep_feeds import feed_check
 
 BAND = 2
 """Half-width of the band of chords measured around a point's mapped position."""
@@ -100,11 +101,14 @@ def _band_min(cost, j0, n_chords, band=BAND, steps=MAX_STEPS):
 
 
 def point_deviation(points, s_points, path: SampledPath, s_from, s_path, anchors_from,
-                    anchors_path, limit: float) -> tuple[np.ndarray, int]:
+                    anchors_path, limit: float, chords: list | None = None
+                    ) -> tuple[np.ndarray, int]:
     """Distance bound of every point of ``points`` (at arc length ``s_points`` of their own
     path, whose vertices are at arc lengths ``s_from``) to ``path``: the sweep (see the module text), Newton foot points on the path's NURBS
     for the largest, the global nearest segment where the sweep's bound exceeds ``limit``.
-    Returns the bounds and the number of points measured globally."""
+    Returns the bounds and the number of points measured globally; ``chords`` (a list,
+    optional) gets each point's nearest chord of ``path`` appended (the feed check,
+    :mod:`nurbspost.core.sweep_feeds`)."""
     n = len(points)
     if n == 0:
         return np.zeros(0), 0
@@ -140,6 +144,8 @@ def point_deviation(points, s_points, path: SampledPath, s_from, s_path, anchors
         better = ub < d[far]
         d[far[better]], j[far[better]] = ub[better], jg[better]
     d = _refine(points, path, d, j)
+    if chords is not None:
+        chords.append(j)
     return d, int(far.size)
 
 
@@ -380,6 +386,7 @@ class SweepResult:
     points_global: int          # points the sweep left to the global check
     chords_global: int          # chords of the checked path measured globally
     anchors: int
+    feeds: object = None        # sweep_feeds.FeedResult, None where the paths have no feeds
 
 
 def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
@@ -405,8 +412,10 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
     else:
         pts, s_pts = original.verts[io], so[io]
 
+    chords: list = []
+
     def part_a():
-        return point_deviation(pts, s_pts, fitted, so, sf, ia, ib, tol)
+        return point_deviation(pts, s_pts, fitted, so, sf, ia, ib, tol, chords)
 
     if beside is None or not _banded(fitted, original):
         d_a, n_glob = part_a()
@@ -414,8 +423,11 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
     else:
         d_a, n_glob, (d_b, n_chords) = _two_threads(fitted, original, sf, so, ib, ia,
                                                     contour_tol, part_a, beside)
+    feeds = None
+    if chords:
+        feeds = feed_check(original, fitted, io, chords[0], d_a <= tol)
     return SweepResult(len(pts), float(d_a.max(initial=0.0)), d_b, n_glob, n_chords,
-                       max(0, len(ia) - 2))
+                       max(0, len(ia) - 2), feeds)
 
 
 def _two_threads(path, ref, s_path, s_ref, a_path, a_ref, limit, part_a, beside):

@@ -80,6 +80,23 @@ def _increasing(a, b, xa, xb, na, nb):
     return xa.astype(np.int64), xb.astype(np.int64)
 
 
+KEY_LIMIT = float(1 << 62)
+"""Quantised coordinates up to this (in units of :data:`ANCHOR_MM`, ~4.6e12 mm) are keyed by
+their integer; beyond it (and inf, nan) by the bits of the float itself."""
+
+
 def _keys(v) -> np.ndarray:
-    q = np.round(v / ANCHOR_MM).astype(np.int64)
-    return q[:, 0] * np.int64(1000003) ^ q[:, 1] * np.int64(998244353) ^ q[:, 2]
+    """One int64 key per point (rows of ``v``): equal points have equal keys (a key is
+    only a candidate: :func:`_increasing` checks every pair exactly). Each coordinate is
+    quantised to :data:`ANCHOR_MM`; a coordinate whose quantum exceeds :data:`KEY_LIMIT`
+    (|x| > 4.6e12 mm, where float64's own spacing is already coarser than 1 nm times
+    several hundred), or is not finite, is keyed by its float's bits (``-0.0`` as ``0.0``)
+    instead of a cast that would overflow int64."""
+    q = np.round(v / ANCHOR_MM) + 0.0          # + 0.0: -0.0 becomes 0.0
+    small = np.abs(q) < KEY_LIMIT              # False for nan
+    if small.all():
+        k = q.astype(np.int64)
+    else:
+        k = np.where(small, q, 0.0).astype(np.int64)
+        k = np.where(small, k, np.ascontiguousarray(q).view(np.int64))
+    return k[:, 0] * np.int64(1000003) ^ k[:, 1] * np.int64(998244353) ^ k[:, 2]

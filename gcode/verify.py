@@ -33,6 +33,13 @@ RESOLUTION_MM = 1e-5
 """Sampling accuracy of the path polylines (10 nm): distances are exact to this."""
 BISECTION_MM = 1e-6
 """Accuracy of the largest path-to-polyline distance along the sampled chords (1 nm)."""
+COORDINATE_LIMIT_MM = 2.0 ** 36
+"""Largest coordinate verify checks (6.9e10 mm): float64 holds a number beyond it only to
+more than :data:`RESOLUTION_MM` (its spacing there is 1.5e-5 mm and doubles with every power
+of two), so neither the numbers read nor a distance between them can be checked to the
+resolution; :func:`check_range` refuses such a program with its line."""
+VERIFY_SCHEMA = "1.1.0"
+"""Version of ``verify --json`` (semantic: 1.0.0 had no ``schema``; 1.1.0 added ``feeds``)."""
 CHORD_ALLOWANCE_MM = 0.010
 """Default contour band beyond ``tol``: the CAM system's own chord error (10 um)."""
 
@@ -112,19 +119,32 @@ class Verification:
     method: str = "sweep"                  # "sweep", "global" or "rotary" (tool_path_check)
     points_global: int = 0                 # points the sweep measured against the whole path
     chords_global: int = 0                 # chords of the fitted path measured globally
+    feeds: dict | None = None              # the feed check (core.sweep_feeds); None: not made
 
     @property
     def angle_ok(self) -> bool:
         return self.max_angle_deviation_deg <= self.angle_tol_deg + ANGLE_RESOLUTION_DEG
 
     @property
+    def feed_ok(self) -> bool:
+        return self.feeds is None or not self.feeds["mismatches"]
+
+    @property
     def ok(self) -> bool:
-        return self.point_ok and self.path_ok and self.angle_ok and not self.missing_lines
+        return (self.point_ok and self.path_ok and self.angle_ok and self.feed_ok
+                and not self.missing_lines)
 
     def as_dict(self) -> dict:
+        """The figures as ``verify --json`` prints them: the fields, ``ok``,
+        ``resolution_mm`` and ``schema`` (:data:`VERIFY_SCHEMA`). ``feeds`` is None where
+        the feeds were not compared (rotary programs, no feed move), else ``checked`` (cutting
+        points compared), ``mismatches`` (all counted), ``first`` (up to 20: ``kind``
+        ``"feed"`` or ``"rapid"``, ``fitted_line``, ``original_line``, ``fitted_feed``,
+        ``original_feed`` in mm/min), ``rel_tol``, ``abs_tol_mm_min``."""
         d = asdict(self)
         d["ok"] = self.ok
         d["resolution_mm"] = RESOLUTION_MM
+        d["schema"] = VERIFY_SCHEMA
         return d
 
 
@@ -238,7 +258,7 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
         tb = type(b)
         if tb is MoveRun:               # plain G1 lines read as an array (gcode.runs)
             n += len(b)
-            pb.lines(b.start, b.ends)
+            pb.lines(b.start, b.ends, _feed_of(b.state, None), b.line_no)
             if texts is not None:
                 texts.append(b)
             continue
@@ -246,7 +266,7 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
             n += len(b)
             if texts is not None:
                 texts.append(b)
-            element(b.curve)
+            element(b.curve, _feed_of(b.state, b.curve), b.line_no - 1)   # its G06.2 line
             n_curves += 1
             if not rotary:              # as for the curve's last block (no = in a body)
                 rotary = _turns(b.start, b.end)
@@ -261,10 +281,16 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
         e = b.element
         if e is None or m not in feed:
             continue
+        st = b.state
+        f = st.feed
+        if f is None:
+            f = _NAN
+        elif st.feed_mode != "G94":
+            f = _feed_of(st, e)
         if type(e) is Line:
-            line(b.start, b.end)
+            line(b.start, b.end, f, b.line_no)
         else:
-            element(e)
+            element(e, f, b.line_no)
             if m in curves:
                 n_curves += 1
         if not rotary:
@@ -275,6 +301,26 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
                     or m in curves):
                 rotary = _turns(b.start, b.end)
     return ProgramSummary(pb.finish(), plain, texts, n_curves, rotary, n)
+
+
+_NAN = float("nan")
+
+
+def _feed_of(state, element) -> float:
+    """The feed of a move in ``state`` as verify compares it (:attr:`SampledPath.feed`):
+    mm/min under G94; under G93 (inverse time) the speed it implies along the element,
+    ``F * length`` mm/min; ``-F`` (mm/rev) under G95; nan where the feed is unknown."""
+    f = state.feed
+    if f is None:
+        return _NAN
+    mode = state.feed_mode
+    if mode == "G94":
+        return float(f)
+    if mode == "G95":
+        return -float(f)
+    if mode == "G93" and element is not None:
+        return float(f) * float(element.length())
+    return _NAN
 
 
 def _turns(start, end) -> bool:
@@ -339,6 +385,33 @@ def _missing(plain, items) -> list[int]:
     return missing
 
 
+def check_range(path, filename: str) -> None:
+    """Raise :class:`~nurbspost.core.errors.InputError` naming the first line whose move
+    reaches a coordinate of :data:`COORDINATE_LIMIT_MM` or more (or an infinite one) on the
+    sampled ``path`` (a summary's :class:`~nurbspost.core.sampled.SampledPath`); unknown
+    positions (nan) are not coordinates. Vectorised: one pass over the vertices."""
+    from ..core.errors import InputError
+
+    v = path.verts
+    if not len(v):
+        return
+    with np.errstate(invalid="ignore"):
+        far = np.abs(v) >= COORDINATE_LIMIT_MM
+    if not far.any():
+        return
+    i, axis = (int(x[0]) for x in np.nonzero(far))
+    line = 0
+    if path.line is not None and len(v) > 1:
+        for c in (i - 1, i):                 # the move into the vertex, else out of it
+            if 0 <= c < len(path.line) and path.line[c]:
+                line = int(path.line[c])
+                break
+    raise InputError(filename, line or None,
+                     f"coordinate {'XYZ'[axis]}{float(v[i, axis]):.6g} mm is beyond what verify "
+                     f"can check (|value| >= {COORDINATE_LIMIT_MM:.4g} mm: float64 holds it "
+                     f"only to {float(np.spacing(abs(v[i, axis]))):.3g} mm)")
+
+
 def verify_summaries(original: ProgramSummary, fitted: ProgramSummary, tol: float,
                      contour_tol: float | None = None,
                      angle_tol: float = DEFAULT_ANGLE_TOL, beside=None) -> Verification:
@@ -353,7 +426,13 @@ def verify_summaries(original: ProgramSummary, fitted: ProgramSummary, tol: floa
     limit_a = float(tol) + RESOLUTION_MM
     limit_b = float(contour_tol) + RESOLUTION_MM
     r = sweep_check(original.path, fitted.path, limit_a, limit_b, beside)
-    return Verification(
+    feeds = None
+    if r.feeds is not None:
+        from ..core.sweep_feeds import FEED_ABS_MM_MIN, FEED_REL
+
+        feeds = {"checked": r.feeds.checked, "mismatches": r.feeds.mismatches,
+                 "first": r.feeds.first, "rel_tol": FEED_REL, "abs_tol_mm_min": FEED_ABS_MM_MIN}
+    return Verification(feeds=feeds,
         tol_mm=float(tol), points_checked=r.points_checked,
         max_point_deviation_mm=r.max_point_deviation_mm,
         max_path_deviation_mm=r.max_path_deviation_mm,
@@ -382,7 +461,9 @@ def verify_programs(original, fitted, tol: float, contour_tol: float | None = No
     tip-and-rotary space (:func:`nurbspost.gcode.rotary.tool_path_check`).
     """
     so = summarize(original.blocks)
+    check_range(so.path, original.filename)
+    sf = summarize(fitted.blocks, keep_texts=True)
+    check_range(sf.path, fitted.filename)
     if so.rotary:
         return verify_programs_global(original, fitted, tol, contour_tol, angle_tol)
-    sf = summarize(fitted.blocks, keep_texts=True)
     return verify_summaries(so, sf, tol, contour_tol, angle_tol)

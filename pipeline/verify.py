@@ -22,7 +22,8 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 
 from ..gcode.reader import file_chunks, read_items, read_program
-from ..gcode.verify import Verification, summarize, verify_programs, verify_summaries
+from ..gcode.verify import (Verification, check_range, summarize, verify_programs,
+                            verify_summaries)
 from .beside import beside, can_fork, in_thread
 from .io import read_text
 from .pool import default_jobs
@@ -72,6 +73,9 @@ def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contou
         if sf is not None:            # its arc lengths beside the hand-over and the anchors
             threading.Thread(target=lambda: sf.path.cum_length, daemon=True).start()
         so = wait_o()
+    check_range(so.path, original_name)
+    if sf is not None:
+        check_range(sf.path, fitted_name)
     if so.rotary:
         o_text, f_text = whole()
         return verify_programs(read_program(o_text, original_name),
@@ -79,6 +83,7 @@ def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contou
                                angle_tol=angle_tol)
     if not two:
         sf = summarize(read_items(fit_lines, fitted_name, curves=True), keep_texts=True)
+        check_range(sf.path, fitted_name)
     elif error is not None:
         raise error
     return verify_summaries(so, sf, tol, contour_tol, angle_tol=angle_tol,
@@ -132,4 +137,20 @@ def failure_message(v: Verification, original: str, fitted: str) -> str:
     if not v.path_ok:
         return (f"{fitted}: the fitted path is {1e3 * v.max_path_deviation_mm:.3f} um from the "
                 f"polyline of {original} (contour band {1e3 * v.contour_tol_mm:.3f} um)")
+    if not v.feed_ok:
+        m = v.feeds["first"][0]
+        n = v.feeds["mismatches"]
+        more = f" ({n} mismatches)" if n > 1 else ""
+        if m["kind"] == "rapid":
+            return (f"{fitted}:{m['fitted_line']}: cuts where {original} does not (a rapid "
+                    f"before its line {m['original_line']}){more}")
+        return (f"{fitted}:{m['fitted_line']}: feed {_feed_text(m['fitted_feed'])}, "
+                f"{original}:{m['original_line']} has {_feed_text(m['original_feed'])}{more}")
     return f"{fitted}: line {v.missing_lines[0]} of {original} is missing"
+
+
+def _feed_text(f) -> str:
+    """A feed of the feed check as text: mm/min, mm/rev (negative), unknown (None)."""
+    if f is None:
+        return "unknown"
+    return f"{-f:g} mm/rev" if f < 0 else f"{f:g} mm/min"

@@ -101,6 +101,7 @@ def read_back(lines, first_block, state, filename, fmt: str = "g06.2"):
     nl = "\r" if lines and lines[0][-1:] == "\r" else "\n"
     if fmt == "g06.2":
         out = read_window_items(prefix(first_block, state, nl), lines, filename)
+        check_feeds(out, state.feed, filename)
         curves, passed = [], []
         for b in out:
             t = type(b)
@@ -115,7 +116,35 @@ def read_back(lines, first_block, state, filename, fmt: str = "g06.2"):
                 passed.append(b.text)
         return curves, passed, out
     out = read_window(prefix(first_block, state, nl), lines, filename)
+    check_feeds(out, state.feed, filename)
     return [], [b.text for b in out if b.motion not in CURVE_MOTIONS], out
+
+
+def check_feeds(out, feed, filename) -> None:
+    """Every feed move of a window's read-back output ``out`` (curves, kept lines, runs)
+    runs at the chain's ``feed`` (mm/min, G94), or inherits it (no F read yet after the
+    prefix, which states none: the feed before the window, the chain's own); the modal feed
+    the window leaves is so too. The promise ``verify`` checks (:mod:`nurbspost.core.sweep_feeds`),
+    here from the correspondence the fit knows (the window's lines are the chain's). Raises
+    :class:`FitCheckError` otherwise: the writer never writes a curve at another feed."""
+    import numpy as np
+
+    from ..core.sweep_feeds import same_feed
+    from ..gcode.verify import FEED_MOTIONS
+
+    want = np.nan if feed is None else float(feed)
+    for b in out:
+        t = type(b)
+        if t is not CurveRun and t is not MoveRun and b.motion not in FEED_MOTIONS:
+            continue
+        st = b.last_state if t is CurveRun else b.state
+        if st.feed is None and st.feed_mode == "G94":
+            continue
+        got = np.nan if st.feed_mode != "G94" else float(st.feed)
+        if not bool(same_feed(np.array([got]), np.array([want]))[0]):
+            raise FitCheckError(f"{filename}: self-check of the output failed (a move written "
+                                f"at feed {got:g} where the lines it replaced have {want:g}, "
+                                f"output line {b.line_no} of the window); nothing written")
 
 
 def prefix(first_block, state, nl: str = "\n") -> list:
