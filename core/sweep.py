@@ -425,7 +425,7 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
                                                     contour_tol, part_a, beside)
     feeds = None
     if chords:
-        feeds = feed_check(original, fitted, io, chords[0], d_a <= tol)
+        feeds = feed_check(original, fitted, io, chords[0], d_a <= tol, tol)
     return SweepResult(len(pts), float(d_a.max(initial=0.0)), d_b, n_glob, n_chords,
                        max(0, len(ia) - 2), feeds)
 

@@ -7,11 +7,14 @@ The correspondence is the one check (a) found: every cutting point ``k`` of the 
 
 feed at the points
     The fitted chord at point ``k`` runs at the feed of the original move into ``v[k]`` or of
-    the one out of it (both are allowed: a point where the feed changes belongs to both moves).
+    the one out of it (both are allowed: a point where the feed changes belongs to both moves);
+    where the point is a vertex of the fitted path (to :data:`SHARED_MM`), the fitted chord on
+    its other side may (either is the nearest; zero-length moves make such ties).
 feed between the points
     Every fitted chord strictly between ``j[k]`` and ``j[k + 1]`` runs at the feed of the
     original move from ``v[k]`` to ``v[k + 1]`` (a curve covering one move of another feed
-    is found so, though both its ends pass the first rule).
+    is found so, though both its ends pass the first rule); a fitted chord of zero length
+    (a zero-length move at a point, whose neighbours tie) is left to the first rule.
 no cut across a rapid
     Where the original has a gap between ``v[k]`` and ``v[k + 1]`` (a rapid, or a move verify
     does not follow), the fitted chords ``j[k] .. j[k + 1]`` include a gap too.
@@ -37,6 +40,11 @@ FEED_ABS_MM_MIN = 0.0013
 """Absolute tolerance of a feed comparison (mm/min): half the last digit of an inch feed
 written with 4 decimals (0.00005 inch/min = 0.00127 mm/min), more than that of 3 decimals in
 mm (0.0005)."""
+SHARED_MM = 1e-9
+"""A cutting point this close (every axis) to a fitted vertex is at that vertex: the fitted
+chords on both sides of it are its neighbours (either may be found the nearest)."""
+TIE_BAND = 3
+"""Chords on either side of the nearest one looked at for ties (:func:`_ties`)."""
 SHOWN = 20
 """Mismatches listed (the first ones in the original's order); all are counted."""
 
@@ -64,84 +72,120 @@ def _value(x) -> float | None:
     return None if x != x else x
 
 
-def feed_check(original, fitted, v, j, ok_points) -> FeedResult | None:
+def _ties(original, fitted, v, j, rows):
+    """``(lo, hi)``: for the points ``rows`` (of ``v``, nearest chords ``j``) the first and the
+    last chord within :data:`TIE_BAND` of ``j`` that is as near to the point as ``j`` (to
+    :data:`SHARED_MM`): where a path passes a point twice or has a zero-length move there,
+    several chords are nearest and the sweep names one of them."""
+    from .distance import segment_distances
+
+    nf = len(fitted)
+    p = original.verts[v[rows]]
+    jr = j[rows]
+    fv = fitted.verts
+    base = segment_distances(p, fv[jr], fv[jr + 1]) + SHARED_MM
+    lo, hi = jr.copy(), jr.copy()
+    for o in range(1, TIE_BAND + 1):
+        for sign, out in ((-1, lo), (1, hi)):
+            c = jr + sign * o
+            inside = (c >= 0) & (c <= nf - 2)
+            cc = np.clip(c, 0, nf - 2)
+            tie = inside & fitted.valid[cc] & (segment_distances(p, fv[cc], fv[cc + 1]) <= base)
+            if sign < 0:
+                np.minimum(out, np.where(tie, cc, out), out=out)
+            else:
+                np.maximum(out, np.where(tie, cc, out), out=out)
+    return lo, hi
+
+
+def feed_check(original, fitted, v, j, ok_points, tol: float = 0.0) -> FeedResult | None:
     """The feed rules of the module text for the cutting points ``v`` (vertex indices of
     ``original``, increasing) whose nearest chords of ``fitted`` are ``j``; ``ok_points``:
     the points within the point tolerance. None when a path has no feeds
     (:attr:`~nurbspost.core.sampled.SampledPath.feed`).
+
+    Each rule is first applied to the chords ``j``; where it fails, again more widely: the
+    point rule with every fitted chord from ``j`` of the point before to ``j`` of the point
+    after (and :data:`TIE_BAND` more on either side) that passes within ``tol`` of the point
+    (where two passes overlap, the nearest chord may be the other pass's:
+    :func:`_matched_near`), the rule between the points from the last chord that ties with
+    ``j`` of one point to the first of the next (:func:`_ties`), the rapid rule from the first
+    tie of one to the last of the next. So a mismatch is one whichever of the candidates the
+    sweep took.
 
     Each mismatch is a dict: ``kind`` (``"feed"`` or ``"rapid"``), ``fitted_line`` and
     ``original_line`` (the lines of the moves compared; for a rapid, the original's first move
     after it), ``fitted_feed`` and ``original_feed`` (mm/min as compared; None: unknown or no
     feed move)."""
     of, ff = original.feed, fitted.feed
-    if of is None or ff is None or len(v) == 0 or len(fitted) < 2:
-        return None if of is None or ff is None else FeedResult(0, 0)
+    if of is None or ff is None:
+        return None
     no, nf = len(original), len(fitted)
+    if len(v) == 0 or nf < 2 or no < 2:
+        return FeedResult(0, 0)
     ovalid, fvalid = original.valid, fitted.valid
     v = np.asarray(v, dtype=np.int64)
     j = np.clip(np.asarray(j, dtype=np.int64), 0, nf - 2)
     ok_points = np.asarray(ok_points, dtype=bool)
-    bad_o, bad_f, kinds, o_feed, f_feed = [], [], [], [], []
+    bad_o, bad_f, kinds = [], [], []
 
     # feed at the points
-    has_in = v > 0
-    has_out = v < no - 1
     vin, vout = np.maximum(v - 1, 0), np.minimum(v, no - 2)
-    in_ok = has_in & ovalid[vin] if no > 1 else np.zeros(len(v), dtype=bool)
-    out_ok = has_out & ovalid[vout] if no > 1 else np.zeros(len(v), dtype=bool)
-    fj = ff[j]
-    if no > 1:
-        match = (in_ok & same_feed(fj, of[vin])) | (out_ok & same_feed(fj, of[vout]))
-    else:
-        match = np.zeros(len(v), dtype=bool)
-    bad = ok_points & fvalid[j] & (in_ok | out_ok) & ~match
+    in_ok = (v > 0) & ovalid[vin]
+    out_ok = (v < no - 1) & ovalid[vout]
+    oin, oout = of[vin], of[vout]
+
+    def at_point(rows, c):
+        fc = ff[c]
+        return fvalid[c] & ((in_ok[rows] & same_feed(fc, oin[rows]))
+                            | (out_ok[rows] & same_feed(fc, oout[rows])))
+
+    allr = np.arange(len(v))
+    bad = ok_points & fvalid[j] & (in_ok | out_ok) & ~at_point(allr, j)
     if bad.any():
         k = np.flatnonzero(bad)
-        oc = np.where(in_ok[k], vin[k], vout[k])
-        bad_o.append(oc)
+        k = k[~_matched_near(original, fitted, v, j, k, at_point, tol)]
+        bad_o.append(np.where(in_ok[k], vin[k], vout[k]))
         bad_f.append(j[k])
         kinds.append(np.zeros(len(k), dtype=np.int8))
 
-    if len(v) >= 2 and no > 1:
+    if len(v) >= 2:
         pair = ok_points[:-1] & ok_points[1:]
         ja, jb = j[:-1], j[1:]
         forward = pair & (jb >= ja)
+        cut = np.concatenate([[0], np.cumsum(~fvalid)])         # gaps among chords < i
         # no cut across a rapid: an original gap right after v[k] (v[k + 1] = v[k] + 1)
         gap = forward & (v[1:] == v[:-1] + 1) & ~ovalid[np.minimum(v[:-1], no - 2)]
         if gap.any():
             k = np.flatnonzero(gap)
-            cut = np.concatenate([[0], np.cumsum(~fvalid)])     # gaps among chords < i
-            covered = cut[jb[k] + 1] - cut[ja[k]] == 0
-            if covered.any():
-                k = k[covered]
-                after = np.minimum(v[k + 1], no - 2)            # the original's next move
-                bad_o.append(after)
+            k = k[cut[jb[k] + 1] - cut[ja[k]] == 0]
+            if k.size:
+                a, _ = _ties(original, fitted, v, j, k)
+                _, b = _ties(original, fitted, v, j, k + 1)
+                k = k[cut[b + 1] - cut[a] == 0]
+                bad_o.append(np.minimum(v[k + 1], no - 2))     # the original's next move
                 bad_f.append(jb[k])
                 kinds.append(np.ones(len(k), dtype=np.int8))
         # feed between the points: chords strictly inside (j[k], j[k + 1])
         inner = forward & (jb > ja + 1) & ovalid[np.minimum(v[:-1], no - 2)]
         if inner.any():
             k = np.flatnonzero(inner)
-            lens = jb[k] - ja[k] - 1
-            if int(lens.sum()) <= 2 * nf:                      # in order: at most every chord
-                rows = np.repeat(k, lens)
-                first = np.repeat(ja[k] + 1 - (np.cumsum(lens) - lens), lens)
-                chords = first + np.arange(len(rows))
-                want = of[np.minimum(v[rows], no - 2)]
-                wrong = fvalid[chords] & ~same_feed(ff[chords], want)
-                if wrong.any():
-                    r, c = rows[wrong], chords[wrong]
+            r, c = _inside(fitted, k, ja[k], jb[k], of[np.minimum(v[k], no - 2)], nf)
+            if r.size:
+                k = np.unique(r)
+                _, a = _ties(original, fitted, v, j, k)
+                b, _ = _ties(original, fitted, v, j, k + 1)
+                r, c = _inside(fitted, k, a, b, of[np.minimum(v[k], no - 2)], nf)
+                if r.size:
                     keep = np.concatenate([[True], r[1:] != r[:-1]])   # one per stretch
                     bad_o.append(np.minimum(v[r[keep]], no - 2))
                     bad_f.append(c[keep])
                     kinds.append(np.zeros(int(keep.sum()), dtype=np.int8))
 
-    if not bad_o:
-        return FeedResult(int(np.count_nonzero(ok_points)), 0)
+    checked = int(np.count_nonzero(ok_points))
+    if not bad_o or not sum(len(x) for x in bad_o):
+        return FeedResult(checked, 0)
     oc, fc, kd = np.concatenate(bad_o), np.concatenate(bad_f), np.concatenate(kinds)
-    order = np.lexsort((kd, fc, oc))
-    oc, fc, kd = oc[order], fc[order], kd[order]
     lo = original.line[oc] if original.line is not None else oc
     lf = fitted.line[fc] if fitted.line is not None else fc
     order = np.lexsort((kd, lf, lo))
@@ -158,4 +202,52 @@ def feed_check(original, fitted, v, j, ok_points) -> FeedResult | None:
                                         if original.line is not None else None),
                       "fitted_feed": _value(ff[f]),
                       "original_feed": None if rapid else _value(of[o])})
-    return FeedResult(int(np.count_nonzero(ok_points)), int(len(oc)), first)
+    return FeedResult(checked, int(len(oc)), first)
+
+
+NEAR_CHORDS = 64
+"""Most chords :func:`_matched_near` looks at per point (more: the point stays a mismatch)."""
+
+
+def _matched_near(original, fitted, v, j, rows, at_point, tol):
+    """Per point of ``rows``: whether a valid fitted chord from ``j`` of the point before to
+    ``j`` of the point after (widened by :data:`TIE_BAND`) lies within ``tol`` (plus its
+    ``sag``) of the point and runs at the feed of the original move into or out of it
+    (``at_point(rows, chords)``)."""
+    from .distance import segment_distances
+
+    nf, n = len(fitted), len(v)
+    prev = j[np.maximum(rows - 1, 0)]
+    nxt = j[np.minimum(rows + 1, n - 1)]
+    a = np.maximum(np.minimum(np.minimum(prev, j[rows]), nxt) - TIE_BAND, 0)
+    b = np.minimum(np.maximum(np.maximum(prev, j[rows]), nxt) + TIE_BAND, nf - 2)
+    lens = b - a + 1
+    lens = np.where(lens <= NEAR_CHORDS, lens, 0)
+    total = int(lens.sum())
+    found = np.zeros(len(rows), dtype=bool)
+    if total == 0:
+        return found
+    idx = np.repeat(np.arange(len(rows)), lens)
+    chords = np.repeat(a - (np.cumsum(lens) - lens), lens) + np.arange(total)
+    p = original.verts[v[rows[idx]]]
+    fv = fitted.verts
+    near = segment_distances(p, fv[chords], fv[chords + 1]) <= tol + fitted.sag[chords]
+    hit = near & at_point(rows[idx], chords)
+    found[idx[hit]] = True
+    return found
+
+
+def _inside(fitted, k, a, b, want, nf):
+    """``(rows, chords)``: the valid fitted chords strictly between ``a[i]`` and ``b[i]``
+    that move and run at another feed than ``want[i]`` (``rows``: ``k[i]``)."""
+    lens = np.maximum(b - a - 1, 0)
+    total = int(lens.sum())
+    if total == 0 or total > 2 * nf:            # in order: at most every chord once
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    idx = np.repeat(np.arange(len(k)), lens)
+    first = np.repeat(a + 1 - (np.cumsum(lens) - lens), lens)
+    chords = first + np.arange(total)
+    fv = fitted.verts
+    moves = np.any(np.abs(fv[chords + 1] - fv[chords]) > SHARED_MM, axis=1)
+    wrong = fitted.valid[chords] & moves & ~same_feed(fitted.feed[chords], want[idx])
+    return k[idx[wrong]], chords[wrong]

@@ -249,6 +249,11 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
     (:class:`~nurbspost.core.sampled.PathBuilder`); the same summary."""
     pb = PathBuilder(sag, background)
     line, element = pb.line, pb.element
+    # the reader's modes left open (an F#1, a G#1, a subprogram body): the feed unknown there
+    und = getattr(getattr(blocks, "_it", None), "undecided", None)
+    if und is None:
+        und = ()
+    stated = False                      # a numeric F read since the feed was left open
     plain, texts = [], ([] if keep_texts else None)
     n_curves = 0
     rotary = False
@@ -258,7 +263,8 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
         tb = type(b)
         if tb is MoveRun:               # plain G1 lines read as an array (gcode.runs)
             n += len(b)
-            pb.lines(b.start, b.ends, _feed_of(b.state, None), b.line_no)
+            pb.lines(b.start, b.ends, _NAN if und and not stated and _open(und)
+                     else _feed_of(b.state, None), b.line_no)
             if texts is not None:
                 texts.append(b)
             continue
@@ -266,7 +272,8 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
             n += len(b)
             if texts is not None:
                 texts.append(b)
-            element(b.curve, _feed_of(b.state, b.curve), b.line_no - 1)   # its G06.2 line
+            element(b.curve, _NAN if und and not stated and _open(und)
+                    else _feed_of(b.state, b.curve), b.line_no - 1)   # its G06.2 line
             n_curves += 1
             if not rotary:              # as for the curve's last block (no = in a body)
                 rotary = _turns(b.start, b.end)
@@ -275,6 +282,7 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
         m = b.motion
         if texts is not None:
             texts.append(b.text)
+        stated = _stated(b, und, stated) if und else False
         if m is None:
             plain.append((b.line_no, b.text))
             continue
@@ -283,7 +291,7 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
             continue
         st = b.state
         f = st.feed
-        if f is None:
+        if f is None or (und and not stated and _open(und)):
             f = _NAN
         elif st.feed_mode != "G94":
             f = _feed_of(st, e)
@@ -304,6 +312,32 @@ def summarize(blocks, keep_texts: bool = False, sag: float = SAG_MM,
 
 
 _NAN = float("nan")
+
+
+_FEED_MODES = frozenset({"feed", "motion", "feed_mode", "units"})
+
+
+def _open(undecided) -> bool:
+    """Whether the reader's open modes leave a move's feed unknown (:mod:`.flow`)."""
+    return not _FEED_MODES.isdisjoint(undecided)
+
+
+def _stated(b, undecided, stated) -> bool:
+    """Whether the feed is known again while the reader leaves it open: a block with a
+    numeric F word (``f_word``) states it where only the feed is open, or where the block is
+    a curve's (its own motion word, as a fitted program writes it: ``G06.2 .. F500.``); a block
+    that does not move and has an F (an ``F#1`` the reader cannot evaluate) makes it unknown
+    again."""
+    if not _open(undecided):
+        return False
+    if b.f_word is not None and (undecided <= _ONLY_FEED or b.motion in _CURVES):
+        return True
+    if b.motion is None and ("F" in b.text or "f" in b.text):
+        return False
+    return stated
+
+
+_ONLY_FEED = frozenset({"feed"})
 
 
 def _feed_of(state, element) -> float:

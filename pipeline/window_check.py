@@ -126,13 +126,16 @@ def check_feeds(out, feed, filename) -> None:
     prefix, which states none: the feed before the window, the chain's own); the modal feed
     the window leaves is so too. The promise ``verify`` checks (:mod:`nurbspost.core.sweep_feeds`),
     here from the correspondence the fit knows (the window's lines are the chain's). Raises
-    :class:`FitCheckError` otherwise: the writer never writes a curve at another feed."""
+    :class:`FitCheckError` otherwise: the writer never writes a curve at another feed.
+    ``feed`` None (no chain's window): nothing to check."""
     import numpy as np
 
     from ..core.sweep_feeds import same_feed
     from ..gcode.verify import FEED_MOTIONS
 
-    want = np.nan if feed is None else float(feed)
+    if feed is None:            # not a chain's window (a chain's feed is always known)
+        return
+    want = float(feed)
     for b in out:
         t = type(b)
         if t is not CurveRun and t is not MoveRun and b.motion not in FEED_MOTIONS:

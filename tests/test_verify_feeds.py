@@ -192,3 +192,26 @@ def test_self_check_refuses_a_move_at_another_feed():
     check_feeds(out, 900.0, "w.nc")                  # the chain's own feed: fine
     with pytest.raises(FitCheckError, match="feed 900 where the lines it replaced have 500"):
         check_feeds(out, 500.0, "w.nc")
+
+
+_CURVE = ("G06.2 P4 K0. X1. Y0. F500.\nK0. X2. Y0.\nK0. X3. Y0.\nK0. X4. Y0.\nK1.\nK1.\nK1.\n"
+          "K1.\nG01\n")
+
+
+@pytest.mark.parametrize("opener", ["#1=0\nG0 X0 Y0 Z0\nG1 F500 X0.5\nG#1 X1 Y0\n",
+                                    "#1=1500\nG0 X0 Y0 Z0\nG1 F500 X0.5\nG1 X1 Y0 F#1\n"])
+def test_a_curve_where_the_reader_leaves_the_feed_open_fails(opener):
+    # G#1 (#1=0: the lines are rapids) or F#1 (1500, not the 500 read before): the feed of
+    # the lines is unknown to the reader, so a curve at a stated feed there cannot be right
+    head = "G21 G90 G17 G94\n" + opener
+    orig = head + "X2 Y0\nX3 Y0\nX4 Y0\nG0 Z5\nM2\n"
+    fitted = head + _CURVE + "G0 Z5\nM2\n"
+    assert verify_texts(orig, orig, 0.005, jobs=1).ok
+    v = verify_texts(orig, fitted, 0.005, jobs=1)
+    assert v.point_ok and v.path_ok and not v.missing_lines
+    assert not v.ok
+    m = v.feeds["first"][0]
+    assert m["fitted_line"] == 6 and m["fitted_feed"] == 500.0 and m["original_feed"] is None
+    stated = orig.replace("X2 Y0\n", "G1 X2 Y0 F500\n", 1)   # a numeric F states it again
+    assert verify_texts(stated, stated.replace("X3 Y0\nX4 Y0\n", "X4 Y0\n"), 0.005,
+                        jobs=1).feeds["mismatches"] == 0
