@@ -400,7 +400,8 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
     (:func:`nurbspost.pipeline.beside.in_thread`: the time goes into compiled loops that
     release the GIL). (b) then runs there while this thread measures half of the fitted
     path's vertices for it (:func:`vertex_nearest`: each vertex on its own) and then (a).
-    The same figures either way."""
+    The same figures either way. The feeds (:func:`~nurbspost.core.sweep_feeds.feed_check`)
+    are compared on (a)'s correspondence right after (a)."""
     if len(fitted) == 0:
         n = int(np.count_nonzero(original.node))
         return SweepResult(n, float("inf") if n else 0.0, 0.0, 0, 0, 0)
@@ -413,9 +414,13 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
         pts, s_pts = original.verts[io], so[io]
 
     chords: list = []
+    feeds: list = [None]
 
-    def part_a():
-        return point_deviation(pts, s_pts, fitted, so, sf, ia, ib, tol, chords)
+    def part_a():       # (a), then the feeds from its correspondence (while (b) runs beside)
+        d, n = point_deviation(pts, s_pts, fitted, so, sf, ia, ib, tol, chords)
+        if chords:
+            feeds[0] = feed_check(original, fitted, io, chords[0], d <= tol, tol)
+        return d, n
 
     if beside is None or not _banded(fitted, original):
         d_a, n_glob = part_a()
@@ -423,11 +428,8 @@ def sweep_check(original: SampledPath, fitted: SampledPath, tol: float,
     else:
         d_a, n_glob, (d_b, n_chords) = _two_threads(fitted, original, sf, so, ib, ia,
                                                     contour_tol, part_a, beside)
-    feeds = None
-    if chords:
-        feeds = feed_check(original, fitted, io, chords[0], d_a <= tol, tol)
     return SweepResult(len(pts), float(d_a.max(initial=0.0)), d_b, n_glob, n_chords,
-                       max(0, len(ia) - 2), feeds)
+                       max(0, len(ia) - 2), feeds[0])
 
 
 def _two_threads(path, ref, s_path, s_ref, a_path, a_ref, limit, part_a, beside):

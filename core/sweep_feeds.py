@@ -125,51 +125,77 @@ def feed_check(original, fitted, v, j, ok_points, tol: float = 0.0) -> FeedResul
         return FeedResult(0, 0)
     ovalid, fvalid = original.valid, fitted.valid
     v = np.asarray(v, dtype=np.int64)
-    j = np.clip(np.asarray(j, dtype=np.int64), 0, nf - 2)
+    j = np.asarray(j, dtype=np.int64)          # chords of the sweep: 0 .. nf - 2
     ok_points = np.asarray(ok_points, dtype=bool)
     bad_o, bad_f, kinds = [], [], []
 
-    # feed at the points
-    vin, vout = np.maximum(v - 1, 0), np.minimum(v, no - 2)
-    in_ok = (v > 0) & ovalid[vin]
-    out_ok = (v < no - 1) & ovalid[vout]
-    oin, oout = of[vin], of[vout]
+    nan = np.nan
+    # feed at the points: first the exact test for all (the same numbers read on both
+    # sides), then the points it does not pass, by the rule itself
+    every = len(v) == no            # every vertex a cutting point: no gathers needed
+    if every:
+        oin = np.empty(no)
+        oin[0], oin[1:] = nan, of
+        oout = np.empty(no)
+        oout[:-1], oout[-1] = of, nan
+    else:
+        oin = np.where(v > 0, of[np.maximum(v - 1, 0)], nan)
+        oout = np.where(v < no - 1, of[np.minimum(v, no - 2)], nan)
+    fj = ff[j]
+    exact = (fj == oin) | (fj == oout)
+
+    def sides(rows):
+        vr = v[rows]
+        vin, vout = np.maximum(vr - 1, 0), np.minimum(vr, no - 2)
+        return vin, vout, (vr > 0) & ovalid[vin], (vr < no - 1) & ovalid[vout]
 
     def at_point(rows, c):
+        vin, vout, in_ok, out_ok = sides(rows)
         fc = ff[c]
-        return fvalid[c] & ((in_ok[rows] & same_feed(fc, oin[rows]))
-                            | (out_ok[rows] & same_feed(fc, oout[rows])))
+        return fvalid[c] & ((in_ok & same_feed(fc, of[vin])) | (out_ok & same_feed(fc, of[vout])))
 
-    allr = np.arange(len(v))
-    bad = ok_points & fvalid[j] & (in_ok | out_ok) & ~at_point(allr, j)
-    if bad.any():
-        k = np.flatnonzero(bad)
+    k = np.flatnonzero(~exact)
+    if k.size:
+        vin, vout, in_ok, out_ok = sides(k)
+        k = k[ok_points[k] & fvalid[j[k]] & (in_ok | out_ok) & ~at_point(k, j[k])]
+    if k.size:
         k = k[~_matched_near(original, fitted, v, j, k, at_point, tol)]
-        bad_o.append(np.where(in_ok[k], vin[k], vout[k]))
+        vin, vout, in_ok, _ = sides(k)
+        bad_o.append(np.where(in_ok, vin, vout))
         bad_f.append(j[k])
         kinds.append(np.zeros(len(k), dtype=np.int8))
 
     if len(v) >= 2:
-        pair = ok_points[:-1] & ok_points[1:]
-        ja, jb = j[:-1], j[1:]
-        forward = pair & (jb >= ja)
-        cut = np.concatenate([[0], np.cumsum(~fvalid)])         # gaps among chords < i
         # no cut across a rapid: an original gap right after v[k] (v[k + 1] = v[k] + 1)
-        gap = forward & (v[1:] == v[:-1] + 1) & ~ovalid[np.minimum(v[:-1], no - 2)]
-        if gap.any():
-            k = np.flatnonzero(gap)
-            k = k[cut[jb[k] + 1] - cut[ja[k]] == 0]
+        g = np.flatnonzero(~ovalid)
+        k = g if every else np.searchsorted(v, g)
+        if not every and k.size:
+            inside = k < len(v) - 1
+            k, g = k[inside], g[inside]
+            k = k[(v[k] == g) & (v[k + 1] == g + 1)]
+        if k.size:
+            k = k[ok_points[k] & ok_points[k + 1] & (j[k + 1] >= j[k])]
+        if k.size:
+            gaps = np.flatnonzero(~fvalid)
+
+            def no_gap(a, b):                   # no fitted gap among chords a .. b
+                return np.searchsorted(gaps, a, "left") == np.searchsorted(gaps, b, "right")
+
+            k = k[no_gap(j[k], j[k + 1])]
             if k.size:
                 a, _ = _ties(original, fitted, v, j, k)
                 _, b = _ties(original, fitted, v, j, k + 1)
-                k = k[cut[b + 1] - cut[a] == 0]
+                k = k[no_gap(a, b)]
                 bad_o.append(np.minimum(v[k + 1], no - 2))     # the original's next move
-                bad_f.append(jb[k])
+                bad_f.append(j[k + 1])
                 kinds.append(np.ones(len(k), dtype=np.int8))
-        # feed between the points: chords strictly inside (j[k], j[k + 1])
-        inner = forward & (jb > ja + 1) & ovalid[np.minimum(v[:-1], no - 2)]
-        if inner.any():
-            k = np.flatnonzero(inner)
+        # feed between the points: chords strictly inside (j[k], j[k + 1]); first the
+        # ranges whose chords are not all exactly at the feed of the original's move
+        ja, jb = j[:-1], j[1:]
+        k = _ranges_to_check(ff, j, fj != oout[:len(v)])
+        if k.size:
+            k = k[ok_points[k] & ok_points[k + 1] & ovalid[np.minimum(v[k], no - 2)]]
+        if k.size:
             r, c = _inside(fitted, k, ja[k], jb[k], of[np.minimum(v[k], no - 2)], nf)
             if r.size:
                 k = np.unique(r)
@@ -235,6 +261,30 @@ def _matched_near(original, fitted, v, j, rows, at_point, tol):
     hit = near & at_point(rows[idx], chords)
     found[idx[hit]] = True
     return found
+
+
+def _ranges_to_check(ff, j, differs) -> np.ndarray:
+    """The ``k`` whose fitted chords strictly between ``j[k]`` and ``j[k + 1]`` may not all be
+    exactly at the feed of the original's move out of point ``k``: ``differs[k]`` (the chord
+    ``j[k]`` is not at it) or the fitted feed changes inside (``ff[c] != ff[c - 1]``, a gap's
+    nan too). Where ``j`` increases (the sweep in order) the few changes are placed by a
+    search, else every range is looked at."""
+    ja, jb = j[:-1], j[1:]
+    wide = jb > ja + 1
+    change = np.flatnonzero(ff[1:] != ff[:-1]) + 1
+    if change.size == 0:
+        return np.flatnonzero(wide & differs[:-1])
+    if bool(np.all(jb >= ja)):
+        at = np.searchsorted(j, change, "left") - 1      # the last point before the change
+        ok = (at >= 0) & (at < len(j) - 1)
+        at, c = at[ok], change[ok]
+        at = at[j[at + 1] > c]                # the change lies inside that range
+        mark = wide & differs[:-1]
+        mark[at] = True
+        return np.flatnonzero(mark & wide)
+    counts = np.concatenate([[0], np.cumsum(ff[1:] != ff[:-1])])     # changes at c <= i
+    hi = np.maximum(jb - 1, ja)
+    return np.flatnonzero(wide & (differs[:-1] | (counts[hi] != counts[ja])))
 
 
 def _inside(fitted, k, a, b, want, nf):
