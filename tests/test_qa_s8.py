@@ -146,3 +146,29 @@ def test_a_sinumerik_modal_motion_word_is_not_fitted_as_g1(tmp_path, mode):
     i = got.index(mode)
     assert got[i:] == lines[lines.index(mode):]
     assert any(s.startswith("G06.2") for s in got[:i])
+
+
+def test_a_g52_curve_does_not_stop_the_cutting_run(tmp_path):
+    """10:44 qa FINDING s8-7: ``analyze`` ended the cutting run (an exact stop, rest to rest) at
+    every G5.2 curve: the curve's point blocks have no element of their own. A G5.2 program
+    of a smooth chain had 13 runs where its original has 1, and was timed 1.077x the original.
+    The fitted G5.2 program of one continuous chain is one cutting run, as its original and its
+    G5 program are."""
+    import json
+    t = np.linspace(0, 2 * np.pi, 1601)
+    pts = np.c_[25 * np.cos(t) * (1 + 0.1 * np.cos(5 * t)), 18 * np.sin(t) * (1 + 0.1 * np.cos(5 * t))]
+    lines = (["G21 G90 G94 G17", f"G0 X{pts[0][0]:.3f} Y{pts[0][1]:.3f} Z1", "G1 Z-0.5 F200",
+              "F600"] + [f"X{a:.3f} Y{b:.3f}" for a, b in pts[1:]] + ["G0 Z5", "M2"])
+    src = tmp_path / "o.ngc"
+    src.write_text("\n".join(lines) + "\n")
+    runs = {}
+    for fmt in ("g5", "g5.2"):
+        out = tmp_path / f"f.{fmt}.ngc"
+        r = CliRunner().invoke(cli, ["fit", str(src), "-o", str(out), "--format", fmt, "-q"])
+        assert r.exit_code == 0, r.output
+        assert ("\nG5.2 " if fmt == "g5.2" else "\nG5 ") in out.read_text()    # curves written
+        r = CliRunner().invoke(cli, ["analyze", str(src), "--compare", str(out), "--json"])
+        assert r.exit_code == 0, r.output
+        got = json.loads(r.output)
+        runs[fmt] = (got["original"]["cutting_runs"], got["fitted"]["cutting_runs"])
+    assert runs["g5"][0] == runs["g5"][1] == runs["g5.2"][1]
