@@ -56,6 +56,11 @@ def fit_command(input, output, tol, contour_tol, fmt, feed, method, parameters, 
         text, summary = dxf_program(input, feed, tol)
         write_outputs([(output, [text]),
                        (report, [json.dumps(summary, indent=2, sort_keys=True) + "\n"])])
+        if not quiet:
+            click.echo(f"{input}: {summary['paths']} paths of {summary['elements']} elements -> "
+                       f"{summary['output_lines']} lines, {summary['nurbs_curves']} curves, "
+                       f"{summary['control_points']} control points as drawn, max deviation "
+                       f"{1e3 * summary['max_deviation_mm']:.3f} um from the drawing", err=True)
         return
     if fallback_copy and fmt == "dxf":
         raise click.UsageError("--fallback-copy needs a G-code output, not --format dxf")

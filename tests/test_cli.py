@@ -151,6 +151,13 @@ def test_dxf_to_g06_2_as_drawn_at_controller_precision(tmp_path, name):
         assert points_to_polylines(pts, path_polylines([b], 1e-5)).max() <= 0.0025 + 1e-5
 
 
+def test_dxf_input_prints_its_summary_unless_quiet(tmp_path):
+    src = os.path.join(DXF_DATA, "dxfparser__splines.dxf")
+    r = run(["fit", src, "-o", str(tmp_path / "o.nc")])
+    assert r.exit_code == 0 and "2 curves" in r.output and "as drawn" in r.output, r.output
+    assert run(["fit", src, "-o", str(tmp_path / "q.nc"), "-q"]).output == ""
+
+
 def test_fitted_program_as_dxf_overlay(tmp_path, helix_program):
     from nurbspost.core.curve import NurbsCurve
     from nurbspost.dxf.reader import read_dxf
