@@ -302,6 +302,12 @@ def fit_region(points, tol: float, *, method: str = "paper", quantizer: Quantize
     return FitPiece(0, m - 1, written, err, stats=stats)
 
 
+MAX_COORDINATE = 2.0 ** 36
+"""A chain with a coordinate of this or more (69 km in mm: no machine's) stays G01: squared
+distances and curvatures of much larger ones overflow (a typo'd ``X1e300``); ``verify``
+refuses such programs (:data:`nurbspost.gcode.verify.COORDINATE_LIMIT_MM`, the same value)."""
+
+
 def fit_chain(points, tol: float, *, method: str = "paper", quantizer: Quantizer | None = None,
               min_points: int = 5, max_region_points: int = 1500, parameters: str = "chord",
               angle_threshold: float | None = None, ratio_threshold: float | None = None,
@@ -372,6 +378,12 @@ def fit_chain(points, tol: float, *, method: str = "paper", quantizer: Quantizer
     if not np.all(np.isfinite(pts)):
         raise ValueError("points must be finite")
     m = len(pts)
+    if np.abs(pts).max() >= MAX_COORDINATE:
+        if on_piece:
+            on_piece(m)
+        return ChainFit((FitPiece(0, m - 1, None, 0.0, "start",
+                                  {"cutter_points": m, "kept_g01": True,
+                                   "rule": "G01: coordinates beyond 2^36 mm"}),))
     moves = np.any(pts[1:] != pts[:-1], axis=1)
     if not moves.all():
         return _fit_without_repeats(pts, moves, tol, on_piece, dict(

@@ -122,11 +122,30 @@ def _add_spline(msp, curve: NurbsCurve, unit: float):
     return sp
 
 
+HELIX_CHORD_MM = 1e-4
+"""A helical arc (or one of several turns) has no exact DXF form: it is written as a 3-D
+polyline whose chords stay within this (0.1 um) of it (:func:`_add_helix`)."""
+
+
+def _add_helix(msp, arc: Arc, unit: float):
+    """A helical or multi-turn ``arc`` as a 3-D POLYLINE of chords whose sagitta on the arc's
+    largest radius is at most :data:`HELIX_CHORD_MM` (the rise is linear in the angle, so the
+    chords leave the helix by no more than that)."""
+    r = max(arc.radius, 1e-9)
+    step = 2.0 * math.acos(max(-1.0, 1.0 - HELIX_CHORD_MM / r)) if HELIX_CHORD_MM < r else math.pi
+    n = max(2, int(math.ceil(abs(arc.sweep) / max(step, 1e-6))))
+    pts = np.array(arc.at(np.linspace(0.0, 1.0, n + 1)), dtype=float)[:, :3] / unit
+    return msp.add_polyline3d([tuple(map(float, p)) for p in pts])
+
+
 def _add_arc(msp, arc: Arc, unit: float):
     from ezdxf.math import OCS
 
     s, e, c = _p3(arc.start), _p3(arc.end), _p3(arc.center)
-    if arc.plane != "G17" or abs(e[2] - s[2]) > 1e-12 * max(1.0, abs(s[2])) or arc.turns:
+    k = PLANE_AXES[arc.plane][2]
+    if abs(e[k] - s[k]) > 1e-12 * max(1.0, abs(s[k])) or arc.turns:
+        return _add_helix(msp, arc, unit)
+    if arc.plane != "G17" or abs(e[2] - s[2]) > 1e-12 * max(1.0, abs(s[2])):
         return _add_spline(msp, arc_to_nurbs(arc), unit)
     _check_radius(arc)
     extrusion = (0.0, 0.0, -1.0) if arc.clockwise else (0.0, 0.0, 1.0)

@@ -534,8 +534,15 @@ def test_round_trip_lines_and_arcs(tmp_path):
     assert np.allclose(_sample(g18), arc_to_nurbs(els[4])(np.linspace(*g18.domain, 2001)),
                        atol=1e-9)
     assert _dense_distance(_sample(g18, 2001), els[4].at(np.linspace(0, 1, 20001))) < 1e-3
+    helix = Arc([0, 0, 0], [0, 10, 1], [0, 5, 0])
     with pytest.raises(ValueError, match="helical"):
-        write_dxf([Arc([0, 0, 0], [0, 10, 1], [0, 5, 0])], io.StringIO())
+        arc_to_nurbs(helix)                 # no exact NURBS form: the writer draws chords
+    write_dxf([helix], tmp_path / "helix.dxf")
+    chords = read_dxf(tmp_path / "helix.dxf").elements
+    assert all(isinstance(e, Line) for e in chords) and len(chords) > 100
+    from nurbspost.core.distance import path_polylines, points_to_polylines
+    drawn = path_polylines(chords, 1e-6)
+    assert points_to_polylines(helix.at(np.linspace(0, 1, 20001)), drawn).max() <= 1e-4 + 1e-9
 
 
 def test_write_is_byte_deterministic(tmp_path):
@@ -594,3 +601,25 @@ def test_broken_sortentstable_names_its_line(tmp_path, corrupt, line_of):
     with pytest.raises(InputError) as err:
         read_dxf(bad)
     assert err.value.line == first_331 + 3 and "SORTENTSTABLE" in str(err.value)
+
+
+def test_helical_arc_written_as_a_polyline_within_a_tenth_of_a_micron(tmp_path):
+    """qa s8-10: `fit --format dxf` of a program with a helical arc (a Fusion ramp) died with an
+    internal error (no exact NURBS form). It is a 3-D polyline within 0.1 um of the helix."""
+    from click.testing import CliRunner
+
+    from nurbspost.cli.main import cli
+    from nurbspost.core.distance import path_polylines, points_to_polylines
+    from nurbspost.gcode.reader import read_program
+
+    text = "G21 G90 G17\nG0 X0 Y0 Z1\nG1 Z0 F100\nG2 X0 Y0 Z-1 I5 J0\nG1 X1\nM30\n"
+    src = tmp_path / "h.nc"
+    src.write_text(text)
+    out = tmp_path / "h.dxf"
+    r = CliRunner().invoke(cli, ["fit", str(src), "--format", "dxf", "-o", str(out), "-q"])
+    assert r.exit_code == 0, r.output
+    helix = next(b.element for b in read_program(text, "h.nc").blocks if b.motion == "G2")
+    pts = helix.at(np.linspace(0.0, 1.0, 20001))
+    drawn = path_polylines(read_dxf(out).elements, 1e-6)
+    assert points_to_polylines(pts, drawn).max() <= 1e-4 + 1e-9
+    assert abs(pts[-1][2] + 1.0) < 1e-12

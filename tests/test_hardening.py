@@ -571,3 +571,29 @@ def test_incremental_arcs():
     (arc,) = [b for b in prog.blocks if b.motion == "G3"]
     assert np.allclose(arc.end[:3], [0, 25.4, 0]) and np.allclose(arc.element.center[:2], [0, 0])
     assert np.isclose(arc.element.radius, 25.4)
+
+
+def test_chain_with_absurd_coordinates_stays_g01(tmp_path):
+    """verify's s8 note: a chain through X1e300 (a typo'd CAM number) crashed the fitter in the
+    corner test (nan turning angle). A chain with a coordinate beyond 2^36 mm stays G01."""
+    import numpy as np
+    from click.testing import CliRunner
+
+    from nurbspost.cli.main import cli
+    from nurbspost.core.fit import fit_chain
+
+    t = np.linspace(0, np.pi, 120)
+    pts = np.c_[10 * np.cos(t), 10 * np.sin(t), np.zeros_like(t)]
+    far = np.vstack([pts, [[1e300, 0.0, 0.0]], pts[::-1]])
+    fit = fit_chain(far, 0.005)
+    assert len(fit.pieces) == 1 and fit.pieces[0].curve is None
+    assert "beyond" in fit.pieces[0].stats["rule"]
+    assert len(fit_chain(pts, 0.005).curves) == 1          # the same arc alone is fitted
+    lines = ["G21 G90 G17", "G0 X10 Y0 Z5", "G1 Z-1 F500"]
+    lines += [f"X{p[0]:.3f} Y{p[1]:.3f}" for p in pts] + ["X1" + "0" * 300 + " Y0"]
+    lines += [f"X{p[0]:.3f} Y{p[1]:.3f}" for p in pts[::-1]] + ["G0 Z5", "M30"]
+    src = tmp_path / "far.nc"
+    src.write_text("\n".join(lines) + "\n")
+    r = CliRunner().invoke(cli, ["fit", str(src), "-o", str(tmp_path / "o.nc"), "-q"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "o.nc").read_text() == src.read_text()
