@@ -172,3 +172,31 @@ def test_a_g52_curve_does_not_stop_the_cutting_run(tmp_path):
         got = json.loads(r.output)
         runs[fmt] = (got["original"]["cutting_runs"], got["fitted"]["cutting_runs"])
     assert runs["g5"][0] == runs["g5"][1] == runs["g5.2"][1]
+
+
+def test_a_helical_arc_is_drawn_in_the_dxf_output(tmp_path):
+    """11:14 qa FINDING s8-10: ``fit --format dxf`` of any program with a helical arc (a G2
+    with a Z move: CAM ramps and lead-ins) died with "internal error ... helical arc has no
+    exact NURBS/DXF form", exit 1. The helix is in the drawing: every vertex of the entity
+    drawn for it lies on the helix (radius 5 about X5 Y0, Z linear in the angle) and its ends
+    are the arc's ends."""
+    ezdxf = pytest.importorskip("ezdxf")
+    lines = ["G21 G90 G17", "G0 X0 Y0 Z1", "G1 Z0 F100", "G2 X0 Y0 Z-1 I5 J0", "G1 X1", "M30"]
+    out = tmp_path / "h.dxf"
+    r = _fit(tmp_path, lines, "--format", "dxf", "-o", str(out), name="h.nc")
+    assert r.exit_code == 0, r.output
+    doc = ezdxf.readfile(str(out))
+    pts = []
+    for e in doc.modelspace():
+        if e.dxftype() == "POLYLINE":
+            pts += [tuple(p) for p in e.points()]
+        elif e.dxftype() == "SPLINE":
+            pts += [tuple(p) for p in e.construction_tool().flattening(0.0001)]
+    P = np.array([p for p in pts if p[2] < 1e-9], float)       # the helix goes from Z0 to Z-1
+    assert len(P) > 20
+    radius = np.hypot(P[:, 0] - 5, P[:, 1])
+    assert np.abs(radius - 5).max() < 0.005
+    turn = np.unwrap(np.arctan2(P[:, 1], P[:, 0] - 5))       # clockwise from angle pi
+    z_expected = -(np.abs(turn - turn[0])) / (2 * np.pi)
+    assert np.abs(P[:, 2] - z_expected).max() < 0.005
+    assert np.allclose(P[0], (0, 0, 0), atol=1e-6) and np.allclose(P[-1], (0, 0, -1), atol=1e-6)
