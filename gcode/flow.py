@@ -33,6 +33,12 @@ fitted across them (the lines stay as written):
   ones (``TRANS``, ``ROT``, ``MIRROR`` and their ``A`` forms) keep a fitted path's tolerance.
   The modal motion words ``CIP``, ``CT``, ``ASPLINE``, ``CSPLINE`` and ``POLY`` set a motion
   mode the reader does not follow: the moves in it are never fitted.
+* **Branches and loops** (LinuxCNC ``o.. if``/``while``/``do``/``repeat``/``sub``, Sinumerik
+  ``IF``/``WHILE``/``FOR``/``LOOP``/``REPEAT`` blocks, Fanuc ``WHILE [..] DOn`` .. ``ENDn``,
+  and the stretch between a jump and its target: from a ``GOTO`` to a target below it, or from
+  a ``GOTO`` target to the jump below it that loops back; :func:`control_flow`): a block there
+  may run once, never or many times, so it is read like a ``/`` block (nothing fitted; the
+  modes and the feed it changes undecided after the branch, until a plain block states them).
 * **Corner words** (Fanuc/Haas ``,R`` / ``,C`` after a move, :data:`~.tokens.CORNER_WORD`):
   the control rounds or chamfers the corner at the block's end, so that block and the next
   move are not fitted (:data:`CORNER` in the ``undecided`` set until that move).
@@ -66,6 +72,33 @@ _JUMP_WORDS = (b"go", b"m9", b"m09")    # where a jump word can start (lower cas
 _TARGET_AT = re.compile(rb"(?:go\s*to|m0*99[ \t]*p|m0*97[ \t]*p|m0*98[^\n;(]*?h)[ \t]*(\d+)")
 
 
+_GOTO_AT = re.compile(rb"go\s*to\s*[bfc]?[ \t]*(?:n?[ \t]*(\d+)|([a-z_][a-z0-9_]*))")
+
+
+class JumpTargets(frozenset):
+    """The sequence numbers jumps and local calls name (a frozenset of ints), and in ``goto``
+    the targets of ``GOTO`` words alone (``("n", 100)``, Sinumerik labels ``("label",
+    "lbl1")``): a loop may close at those (:func:`control_flow`)."""
+
+    goto: frozenset
+
+    def __new__(cls, numbers=(), goto=()):
+        self = super().__new__(cls, numbers)
+        self.goto = frozenset(goto)
+        return self
+
+
+def _goto_targets(low: bytes) -> set:
+    out = set()
+    at = low.find(b"go")
+    while at >= 0:
+        m = _GOTO_AT.match(low, at)
+        if m:
+            out.add(("n", int(m.group(1))) if m.group(1) else ("label", m.group(2).decode()))
+        at = low.find(b"go", at + 1)
+    return out
+
+
 def jump_targets(data) -> frozenset:
     """The sequence numbers a program's jumps and local calls name: ``GOTO n`` (also in ``IF
     [..] GOTO n``), ``M99 Pn``, ``M97 Pn``, ``M98 .. Hn`` (``data``: the text, str or bytes;
@@ -86,17 +119,19 @@ def jump_targets(data) -> frozenset:
             if m:
                 out.add(int(m.group(1)))
             at = low.find(word, at + 1)
-    return frozenset(out)
+    return JumpTargets(out, _goto_targets(low))
 
 
 def file_jump_targets(path) -> frozenset:
     """:func:`jump_targets` of a file (``"-"``: standard input, which is then consumed), read
     in pieces that end at line ends (a jump is one line). Raises
     :class:`~nurbspost.core.errors.InputError` if the file cannot be read."""
-    out = set()
+    out, goto = set(), set()
     for data in file_byte_chunks(path):
-        out |= jump_targets(data)
-    return frozenset(out)
+        found = jump_targets(data)
+        out |= found
+        goto |= found.goto
+    return JumpTargets(out, goto)
 
 
 def is_target(params, targets) -> bool:
@@ -168,15 +203,17 @@ def language_modes(it, line, state) -> None:
     lasting effect, as on a plain line); a G word whose code is a parameter (``G#1``) leaves
     every mode of :data:`MODES_OF_A_G_VALUE` undecided."""
     keyword = line.keyword
+    in_branch = BRANCH in it.undecided          # the line may not run: switch nothing off
     if keyword == "MCALL":
         if line.rest:
             it.transform.add("macro")
-        else:
+        elif not in_branch:
             it.transform.discard("macro")
     elif line.rest and keyword in SIEMENS_TRANSFORMS:
         it.transform.add(SIEMENS_TRANSFORMS[keyword])
     elif not line.rest and keyword in SIEMENS_RESETS:
-        it.transform.difference_update(SIEMENS_RESETS[keyword])
+        if not in_branch:
+            it.transform.difference_update(SIEMENS_RESETS[keyword])
     elif keyword in SIEMENS_TRANSFORMS:         # DIAMON alone
         it.transform.add(SIEMENS_TRANSFORMS[keyword])
     if keyword in SIEMENS_MOTION:
@@ -189,7 +226,7 @@ def language_modes(it, line, state) -> None:
         elif grp is None or grp in LANGUAGE_IGNORED:
             continue             # a code the reader does not know: as on a plain line
         elif getattr(state, grp, None) != g:
-            if grp in LANGUAGE_LITERAL and keyword not in CONTROL_FLOW:
+            if grp in LANGUAGE_LITERAL and keyword not in CONTROL_FLOW and not in_branch:
                 setattr(state, grp, g)
                 if g == "G20":
                     it.ever_g20 = True
@@ -246,10 +283,11 @@ def unanchor_after(it, tk, gcodes, params, cur, new, state, f_word) -> None:
         it.relative.update(everything)
         it.call_transforms.update(it.transform - RIGID_TRANSFORMS)
         return
-    if tk.block_delete:
+    if tk.block_delete or BRANCH in undecided:   # a block that may not run as read
         if f_word is not None and f_word != state.feed:
             undecided.add("feed")
         for g in gcodes:
+            g = units_alias(g, params)
             grp = _GROUP.get(g)
             if grp is None:          # a code the reader does not know: anything may differ
                 it.relative.update(everything)
@@ -260,7 +298,92 @@ def unanchor_after(it, tk, gcodes, params, cur, new, state, f_word) -> None:
         if "F" in params:
             undecided.discard("feed")
         for g in gcodes:
-            undecided.discard(_GROUP.get(g))
+            undecided.discard(_GROUP.get(units_alias(g, params)))
         if not undecided:
             return
     it.relative.update(i for i in everything if not new[i] == cur[i])
+
+
+BRANCH = "branch"
+"""The ``undecided`` entry while a block may not run as read (:func:`control_flow`)."""
+_O_WORD = re.compile(r"\s*[oO]\s*(\d+|<[^>]*>)\s*([A-Za-z]+)")
+_O_OPEN = frozenset({"if", "while", "repeat", "sub", "do"})
+_O_CLOSE = {"endif": "if", "endwhile": "while", "endrepeat": "repeat", "endsub": "sub"}
+_OPEN = frozenset({"IF", "WHILE", "FOR", "LOOP", "REPEAT"})
+_CLOSE = frozenset({"ENDIF", "ENDWHILE", "ENDFOR", "ENDLOOP", "UNTIL"})
+_FANUC_END = re.compile(r"END\d+$")
+_JUMP = re.compile(r"\bGO\s*TO\s*[BFC]?\s*(?:N?\s*(\d+)|([A-Z_][A-Z0-9_]*)|(\S))", re.IGNORECASE)
+_LABEL = re.compile(r"\s*(?:[Nn]\s*\d+\s*)?([A-Za-z_][A-Za-z0-9_]*)\s*:(?!=)")
+
+
+def _set_branch(it) -> None:
+    if it.branches or it.pending:
+        it.undecided.add(BRANCH)
+    else:
+        it.undecided.discard(BRANCH)
+
+
+def _close(it, kind, name=None) -> None:
+    """Close the innermost open structure of ``kind`` (and ``name``), if any."""
+    for i in range(len(it.branches) - 1, -1, -1):
+        if it.branches[i][0] == kind and (name is None or it.branches[i][1] == name):
+            del it.branches[i]
+            return
+
+
+def reach_target(it, target) -> None:
+    """A line that a ``GOTO`` names (``("n", 100)``, ``("label", "lbl1")``) is read: a forward
+    jump to it joins here; a target no jump has named yet starts a loop that the jump below it
+    closes."""
+    if target in it.pending:
+        it.pending.discard(target)
+    elif target in it.goto_targets:
+        it.branches.append(("loop", target))
+    else:
+        return
+    _set_branch(it)
+
+
+def control_flow(it, raw: str, line) -> None:
+    """Follow the structure of a control-flow line ``raw`` (its
+    :class:`~.tokens.LanguageLine` ``line``, or None for an o-word line) for the interpreter
+    ``it``: open and close branches and loops, note forward jumps (see the module text). A jump
+    whose target is an expression (``GOTO #1``) leaves every later block a branch."""
+    m = _O_WORD.match(raw)
+    if m:
+        name, kw = m.group(1), m.group(2).lower()
+        if kw == "while" and ("do", name) in it.branches:
+            _close(it, "do", name)               # do .. while: the while closes it
+        elif kw in _O_OPEN:
+            it.branches.append((kw, name))
+        elif kw in _O_CLOSE:
+            _close(it, _O_CLOSE[kw], name)
+        _set_branch(it)
+        return
+    if line is None:
+        return
+    label = _LABEL.match(raw)
+    if label:
+        reach_target(it, ("label", label.group(1).lower()))
+    keyword = line.keyword or ""
+    jump = _JUMP.search(raw)
+    if jump:
+        if jump.group(1):
+            target = ("n", int(jump.group(1)))
+        elif jump.group(2):
+            target = ("label", jump.group(2).lower())
+        else:
+            target = ("?", None)                 # a computed target: anywhere
+        if ("loop", target) in it.branches:
+            _close(it, "loop", target)           # the jump back closes the loop
+        else:
+            it.pending.add(target)
+    elif keyword in _OPEN:
+        if not (keyword == "IF" and re.search(r"\bTHEN\b\s*\S", raw, re.IGNORECASE)):
+            it.branches.append((keyword, None))  # a one-line IF .. THEN stmt opens nothing
+    elif keyword in _CLOSE:
+        _close(it, {"ENDIF": "IF", "ENDWHILE": "WHILE", "ENDFOR": "FOR", "ENDLOOP": "LOOP",
+                    "UNTIL": "REPEAT"}[keyword])
+    elif _FANUC_END.match(keyword):
+        _close(it, "WHILE")
+    _set_branch(it)

@@ -6,8 +6,9 @@ not take (moved here unchanged to keep one idea per file)."""
 from __future__ import annotations
 
 from .elements import _line
-from .flow import (CORNER, MACRO_MODAL_OFF, MACRO_MODAL_ON, is_call, is_target, language_modes,
-                   moves_unanchored, subprogram_start, unanchor_after)
+from .flow import (CORNER, MACRO_MODAL_OFF, MACRO_MODAL_ON, control_flow, is_call, is_target,
+                   language_modes, moves_unanchored, reach_target, subprogram_start,
+                   unanchor_after)
 from .modal import (_ARC_LETTERS, _AXIS_CONSUMING, _BASIC, _CYCLES, _GROUP, _NAN, _OTHER_MOTION,
                     _PROGRAM_END, _TRANSFORM_ON, units_alias)
 from .model import Block, _frozen6
@@ -36,12 +37,17 @@ class GeneralPathMixin:
         comments = tuple(tk.comments)
         if self.targets and is_target(tk.params, self.targets):
             self.relative.update(range(6))  # a jump target: reached from elsewhere too
+        if (self.pending or self.goto_targets) and tk.params and "N" in tk.params:
+            n = tk.params["N"]
+            if n == int(n):
+                reach_target(self, ("n", int(n)))   # a forward jump joins, a loop starts
         ns = state.copy()
         pos = state.position
         if self.ended or tk.opaque:
             if tk.opaque and not self.ended and not tk.tape:
                 # control flow, a command: where the tool is afterwards is not known
                 self.relative.update(range(6))
+                control_flow(self, raw, tk.language)
                 if tk.language is not None:
                     language_modes(self, tk.language, ns)
             return (Block(idx, line_no, text_i, words, comments, ns, pos, pos, None, None, False,

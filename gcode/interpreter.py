@@ -37,6 +37,9 @@ class _Interpreter(MotionMixin, GeneralPathMixin):
     def __init__(self, filename: str, targets=frozenset()):
         self.filename = filename
         self.targets = frozenset(targets)  # sequence numbers jumps name (:mod:`.flow`)
+        self.goto_targets = getattr(targets, "goto", frozenset())   # GOTO targets alone
+        self.branches = []                 # open control structures and loops (:mod:`.flow`)
+        self.pending = set()               # targets of forward jumps not reached yet
         self.relative = set(range(6))      # axes no absolute word has given yet
         self.undecided = set()             # modal groups / "feed" a / block left open
         self.g92 = [0.0] * 6

@@ -71,7 +71,7 @@ def test_incremental_moves_from_an_unknown_point_stay_g01(tmp_path, head):
 
 
 @pytest.mark.parametrize("call", ["M98 P2000", "G65 P9010 A1.", "o<probe> call", "M99",
-                                  "GOTO 700", "O2000", "T2 M06"])
+                                  "O2000", "T2 M06"])
 def test_first_move_after_a_call_or_jump_stays(tmp_path, call):
     arc = _arc()
     text = ("G21 G90 G94\nG1 X20 Y0 Z-1 F300\n" + call + "\n" + arc[0] + "\n"
@@ -134,10 +134,11 @@ def test_block_delete_either_way_the_switch_is(tmp_path, deleted):
 
 def test_reader_paths_agree_with_targets_and_calls():
     arc = _arc(80)
-    text = ("N1 G21 G90 G94\nN2 G1 X20 Y0 F300\n"
+    # a forward jump to N12: the lines it may skip (N10, N11) are a branch (flow.control_flow)
+    text = ("N1 G21 G90 G94\nN2 G1 X20 Y0 F300\nIF [#1 EQ 1] GOTO 12\n"
             + "\n".join(f"N{10 + i} {s}" for i, s in enumerate(arc[:30]))
             + "\nM98 P12\n" + "\n".join(f"N{100 + i} {s}" for i, s in enumerate(arc[30:]))
-            + "\nG91\nG1 X1 Y1\nX1\nG90\n/G1 X3 Y4\nX5 Y5\nX6 Y6\nGOTO 12\nM30\n")
+            + "\nG91\nG1 X1 Y1\nX1\nG90\n/G1 X3 Y4\nX5 Y5\nX6 Y6\nM30\n")
     targets = jump_targets(text)
     assert targets == {12}
     ref = list(read_blocks(split_lines(text), "t.nc", targets))
@@ -150,7 +151,9 @@ def test_reader_paths_agree_with_targets_and_calls():
         for a, b in zip(ref, got):
             assert _diff(a, b) is None, (a.line_no, _diff(a, b), a.text)
     fittable = {b.text.strip() for b in ref if b.fittable}
+    assert "N10 " + arc[0] not in fittable          # the jump may skip it
     assert "N12 " + arc[2] not in fittable          # a target
+    assert "N13 " + arc[3] in fittable              # the branch joined at N12
     assert "N100 " + arc[30] not in fittable        # the first move after the call
     assert "N101 " + arc[31] in fittable
     assert "G1 X1 Y1" in fittable          # G91 after absolute moves anchored X and Y again
@@ -250,13 +253,16 @@ MACRO_LINES = ["#101=5.", "#<depth> = -2", "G1 X#101 Y[#102*2]", "IF [#1 GT 2] G
 
 @pytest.mark.parametrize("line", SIEMENS_LINES + MACRO_LINES)
 def test_language_lines_pass_through_and_fitting_resumes(tmp_path, line):
-    text = ("G21 G90 G94\nG0 X0 Y0 Z5\n" + line + "\nG1 X20 Y0 Z0 F300\n"
+    # a forward jump skips the lines up to its label (a branch, flow.control_flow): here none
+    label = {"IF R1>5 GOTOF LBL1": "\nLBL1:", "IF [#1 GT 2] GOTO 600": "\nN600",
+             "WHILE [#1 LT 5] DO1": "\nEND1"}.get(line, "")
+    text = ("G21 G90 G94\nG0 X0 Y0 Z5\n" + line + label + "\nG1 X20 Y0 Z0 F300\n"
             + "\n".join(_arc()) + "\nM30\n")
     out = _fit(tmp_path, text)
     assert line in out.splitlines()
     assert out.count("G06.2") >= 1               # the arc after the line is fitted
     blocks = read_program(text).blocks
-    assert not blocks[3].fittable          # the first move after it starts unanchored
+    assert not blocks[3 + bool(label)].fittable   # the first move after it starts unanchored
     assert verify_texts(text, out, TOL).ok
 
 

@@ -176,3 +176,59 @@ def test_statement_line_units_are_applied_but_not_under_control_flow():
     it = _Interpreter("c.mpf")
     blocks = list(it.blocks(["G21 G90\n", "IF R1==1 G91\n", "G1 X1 F10\n"]))
     assert "distance" in it.undecided and not blocks[-1].fittable
+
+
+# --- branches and loops (qa s8-9) ------------------------------------------------------------
+_BRANCHES = {
+    "linuxcnc": ("o100 if [#1 EQ 1]", "o100 endif"),
+    "sinumerik": ("IF R1==1", "ENDIF"),
+    "fanuc_goto": ("IF [#1 EQ 0] GOTO 100", "N100"),
+    "sinumerik_goto": ("IF R1==0 GOTOF LBL1", "LBL1:"),
+    "fanuc_while": ("WHILE [#1 LT 2] DO1", "END1"),
+    "linuxcnc_while": ("o101 while [#1 LT 2]", "o101 endwhile"),
+    "linuxcnc_do": ("o102 do", "o102 while [#1 LT 2]"),
+}
+
+
+def _branch_program(open_line, close_line, inside, after=""):
+    return "\n".join(["G21 G17 G90 G94", "#1=0", "G0 X20 Y0 Z1", "G1 Z0 F500", open_line, inside,
+                      close_line] + ([after] if after else []) + _arc_lines() + ["G0 Z5", "M30"]) + "\n"
+
+
+@pytest.mark.parametrize("kind", sorted(_BRANCHES))
+@pytest.mark.parametrize("inside", ["F3000", "G91"])
+def test_a_mode_set_in_a_branch_is_undecided_after_it(tmp_path, kind, inside):
+    """qa s8-9: ``F3000`` or ``G91`` inside an IF (or a loop, or between a GOTO and its
+    target) may not run: the chain after the join was fitted at F3000 / in G90 where the control
+    runs F500 / G91. Nothing is fitted until a plain block states the mode again."""
+    text = _branch_program(*_BRANCHES[kind], inside)
+    assert "G06.2" not in _fit(tmp_path, text)
+    restate = "G1 F500" if inside == "F3000" else "G90"
+    assert "G06.2" in _fit(tmp_path, _branch_program(*_BRANCHES[kind], inside, restate))
+
+
+@pytest.mark.parametrize("kind", sorted(_BRANCHES))
+def test_nothing_inside_a_branch_is_fitted_and_the_join_resumes(tmp_path, kind):
+    open_line, close_line = _BRANCHES[kind]
+    body = _arc_lines()
+    text = "\n".join(["G21 G17 G90 G94", "#1=0", "G0 X20 Y0 Z1", "G1 Z0 F500", open_line]
+                     + body + [close_line, "G0 Z5", "M30"]) + "\n"
+    prog = read_program(text, "b.nc")
+    assert not any(b.fittable for b in prog.blocks[5:5 + len(body)])
+    assert _fit(tmp_path, text) == text
+    # the same lines without the structure are fitted
+    plain = text.replace(open_line + "\n", "").replace(close_line + "\n", "")
+    assert "G06.2" in _fit(tmp_path, plain)
+
+
+def test_a_loop_closed_by_a_jump_back_is_a_branch():
+    """``N100`` .. ``IF [#1 LT 2] GOTO 100``: the body between the target and the jump back
+    runs again with the modes it left (Sinumerik ``LOOP1:`` .. ``GOTOB LOOP1`` alike)."""
+    for target, jump in (("N100", "IF [#1 LT 2] GOTO 100"), ("LOOP1:", "IF R1<2 GOTOB LOOP1")):
+        text = "\n".join(["G21 G17 G90 G94", "G0 X20 Y0 Z1", "G1 Z0 F500", target]
+                         + _arc_lines() + ["F3000", jump] + _arc_lines() + ["M30"]) + "\n"
+        blocks = read_program(text, "l.nc").blocks
+        body = [b for b in blocks[4:4 + 80]]
+        assert not any(b.fittable for b in body)
+        # after the loop F3000 is undecided (it ran, or not): the second arc is not fitted
+        assert not any(b.fittable for b in blocks[4 + 82:])
