@@ -331,7 +331,10 @@ class PathBuilder:
         for wait in waits:                    # every batch in the background filled in
             wait()
         verts, valid, sag, owner, u0, u1, node = [], [], [], [], [], [], []
-        feed, line = [], []
+        # per piece of chords: its feed and first line (repeated at the end, in one call), the
+        # singles' arrays and the runs' consecutive lines filled in after
+        fval, fcnt, lbase, arrays, steps = [], [], [], [], []
+        nan = float("nan")
         first = True
         for c in self._chunks:
             v = c["verts"]
@@ -342,19 +345,28 @@ class PathBuilder:
                     j[0] = False
                 f, ln = c["feed"], c["line"]
                 m = len(v)
-                if type(f) is not np.ndarray:     # a run: one feed, consecutive lines
-                    f = np.full(m, f)
-                    ln = np.arange(ln, ln + m, dtype=np.int32)
+                run = type(f) is not np.ndarray   # a run: one feed, consecutive lines
                 if not first:                     # the chord into this chunk's first vertex
                     valid.append(j[:1])
                     sag.append(np.zeros(1))
                     owner.append(np.full(1, -1, dtype=np.int64))
                     u0.append(np.zeros(1))
                     u1.append(np.ones(1))
-                    feed.append(f[:1] if j[0] else np.full(1, np.nan))
-                    line.append(ln[:1] if j[0] else np.zeros(1, dtype=np.int32))
-                feed.append(f[1:])
-                line.append(ln[1:])
+                    if not j[0]:
+                        fval.append(nan), lbase.append(0)
+                    elif run:
+                        fval.append(f), lbase.append(ln)
+                    else:
+                        fval.append(float(f[0])), lbase.append(int(ln[0]))
+                    fcnt.append(1)
+                fcnt.append(m - 1)
+                if run:
+                    fval.append(f), lbase.append(ln + 1)
+                    if m > 2:
+                        steps.append((len(fcnt) - 1, m - 1))
+                else:
+                    fval.append(nan), lbase.append(0)
+                    arrays.append((len(fcnt) - 1, f[1:], ln[1:]))
                 verts.append(v)
                 node.append(c["node"])
                 valid.append(j[1:])
@@ -374,13 +386,10 @@ class PathBuilder:
                         owner.append(np.full(1, -1, dtype=np.int64))
                         u0.append(np.zeros(1))
                         u1.append(np.ones(1))
-                        feed.append(np.full(1, np.nan))
-                        line.append(np.zeros(1, dtype=np.int32))
+                        fval.append(nan), fcnt.append(1), lbase.append(0)
                 else:
                     nd = c["node"]
-                k = len(c["sag"])
-                feed.append(np.full(k, c["feed"]))
-                line.append(np.full(k, c["line"], dtype=np.int32))
+                fval.append(c["feed"]), fcnt.append(len(c["sag"])), lbase.append(c["line"])
                 verts.append(v)
                 node.append(nd)
                 valid.append(np.ones(len(c["sag"]), dtype=bool))
@@ -393,10 +402,22 @@ class PathBuilder:
             z = np.zeros(0)
             return SampledPath(np.zeros((0, 3)), z.astype(bool), z, z.astype(np.int64), z, z,
                                z.astype(bool), self.elements, z, z.astype(np.int32))
+        counts = np.array(fcnt, dtype=np.int64)
+        feed = np.repeat(np.array(fval, dtype=float), counts)
+        line = np.repeat(np.array(lbase, dtype=np.int32), counts)
+        if arrays or steps:
+            start = np.cumsum(counts) - counts
+            for i, f, ln in arrays:               # the singles: a feed and line per chord
+                a = int(start[i])
+                feed[a:a + len(f)] = f
+                line[a:a + len(ln)] = ln
+            for i, k in steps:                    # the runs: consecutive lines
+                a = int(start[i])
+                line[a:a + k] += np.arange(k, dtype=np.int32)
         return SampledPath(np.vstack(verts), np.concatenate(valid).astype(bool),
                            np.concatenate(sag), np.concatenate(owner), np.concatenate(u0),
                            np.concatenate(u1), np.concatenate(node), self.elements,
-                           np.concatenate(feed), np.concatenate(line))
+                           feed, line)
 
 
 def _same(a, b) -> bool:

@@ -53,6 +53,7 @@ def _kernels_ready() -> None:
 def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contour_tol,
                   angle_tol, whole, jobs=1):
     two = jobs >= 2 and can_fork()
+    arcs = None
     if two:
         _kernels_ready()
     if not two:
@@ -71,8 +72,27 @@ def _verify_lines(orig_lines, fit_lines, tol, original_name, fitted_name, contou
             wait_o.cancel()
             raise
         if sf is not None:            # its arc lengths beside the hand-over and the anchors
-            threading.Thread(target=lambda: sf.path.cum_length, daemon=True).start()
-        so = wait_o()
+            arcs = threading.Thread(target=lambda: sf.path.cum_length, daemon=True)
+            arcs.start()
+        try:
+            so = wait_o()
+        except BaseException:
+            _join(arcs)
+            raise
+    try:
+        return _checked(so, sf, two, error if two else None, fit_lines, tol, original_name,
+                        fitted_name, contour_tol, angle_tol, whole)
+    finally:                # no thread of ours left running when the next verify forks
+        _join(arcs)
+
+
+def _join(thread) -> None:
+    if thread is not None:
+        thread.join()
+
+
+def _checked(so, sf, two, error, fit_lines, tol, original_name, fitted_name, contour_tol,
+             angle_tol, whole):
     check_range(so.path, original_name)
     if sf is not None:
         check_range(sf.path, fitted_name)
