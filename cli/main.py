@@ -72,6 +72,21 @@ def internal_error_message(exc: BaseException, argv) -> str:
             f"{REPORT_HINT} (set {DEBUG_ENV}=1 for the traceback)")
 
 
+def _on_terminate(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _terminate_like_interrupt() -> None:
+    """SIGTERM (a CAM hook's time-out, ``timeout``, a service stop) ends a command as Ctrl-C
+    does: the temporary output files are removed on the way out and nothing is written."""
+    import signal
+
+    try:
+        signal.signal(signal.SIGTERM, _on_terminate)
+    except (ValueError, OSError):    # not the main thread: leave the signal alone
+        pass
+
+
 def main(argv=None):
     """The ``nurbspost`` console script: :data:`cli` behind a top-level guard.
 
@@ -85,6 +100,7 @@ def main(argv=None):
     import sys
 
     args = sys.argv[1:] if argv is None else list(argv)
+    _terminate_like_interrupt()
     try:
         cli.main(args=args, prog_name="nurbspost", standalone_mode=True)
     except SystemExit:

@@ -13,7 +13,8 @@ from .modal import (_ARC_LETTERS, _AXIS_CONSUMING, _BASIC, _CYCLES, _GROUP, _NAN
                     _PROGRAM_END, _TRANSFORM_ON, units_alias)
 from .model import Block, _frozen6
 from .nurbs_read import CURVE_READERS
-from .rules import LINE_READERS, MOTION_READERS, apply_axes, feed_value, is_fittable
+from .rules import (LINE_READERS, MOTION_READERS, apply_axes, feed_value, is_fittable,
+                    restates_only)
 from .tokens import _careful_tokens
 
 
@@ -248,7 +249,8 @@ class GeneralPathMixin:
         if motion in ("G0", "G1"):
             if geometric:
                 element = _line(pos[:3], end[:3])
-                fittable = is_fittable(motion, tk.simple, bool(comments), tk.block_delete, ns,
+                simple = tk.simple or restates_only(tk, gcodes, state)
+                fittable = is_fittable(motion, simple, bool(comments), tk.block_delete, ns,
                                        consumed or g53, cur, new)
         elif motion in ("G2", "G3"):
             element = self._arc(motion, line_no, ns, cur, new, params, scv, geometric,

@@ -66,3 +66,29 @@ def is_fittable(motion, simple: bool, has_comment: bool, block_delete: bool, ns:
     caller checks that both ends are known and no transform is active."""
     return (motion == "G1" and simple and not has_comment and not block_delete
             and ns.feed_mode == "G94" and ns.cutter_comp == "G40" and not consumed)
+
+
+_RESTATABLE = frozenset({"distance", "arc_distance", "plane", "feed_mode", "units",
+                         "cutter_comp", "coord_system"})
+
+
+def restates_only(tk, gcodes, state) -> bool:
+    """Whether a block is simple but for G words that repeat modes in force before it
+    (``G90 G1 X.. Y..``, ``G17 G01 X..``, ``G1 G40 X..`` on every line, as some posts write):
+    X/Y/Z axis words, F and N, no M code, every G word ``G1`` or the code ``state`` already
+    has in its group (:data:`_RESTATABLE`). Such a block changes nothing a plain ``G1`` does
+    not, so a curve may replace it (:attr:`Block.fittable`)."""
+    from .modal import _GROUP, units_alias
+
+    if tk.mcodes or not gcodes or (tk.axes and max(tk.axes) > 2):
+        return False
+    if tk.params and not {"F", "N"}.issuperset(tk.params):
+        return False
+    for g in gcodes:
+        if g == "G1":
+            continue
+        g = units_alias(g, tk.params)
+        grp = _GROUP.get(g)
+        if grp not in _RESTATABLE or getattr(state, grp, None) != g:
+            return False
+    return True

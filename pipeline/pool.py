@@ -162,11 +162,21 @@ def merge(res, part) -> None:
         res.dialect = _add_counts(res.dialect, part.dialect)
 
 
+def _worker_signals() -> None:
+    """A worker leaves Ctrl-C and SIGTERM to the main process (which shuts the pool down):
+    SIGINT ignored, SIGTERM at its default."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 class ChainPool:
     """Ordered output over a process pool (see the module text)."""
 
     def __init__(self, jobs: int, options, filename: str, write, res, progress):
-        self.ex = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"))
+        self.ex = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"),
+                                      initializer=_worker_signals)
         self.options, self.filename, self.write = options, filename, write
         self.res, self.progress = res, progress
         self.queue: deque = deque()

@@ -597,3 +597,37 @@ def test_chain_with_absurd_coordinates_stays_g01(tmp_path):
     r = CliRunner().invoke(cli, ["fit", str(src), "-o", str(tmp_path / "o.nc"), "-q"])
     assert r.exit_code == 0, r.output
     assert (tmp_path / "o.nc").read_text() == src.read_text()
+
+
+def test_sigterm_removes_the_temporary_output(tmp_path):
+    """qa s8: SIGTERM (a CAM hook's time-out) during `fit -o OUT` left the temporary file beside
+    OUT; it now ends the command as Ctrl-C does: nothing written, nothing left."""
+    import glob
+    import os
+    import signal
+    import time
+
+    src = tmp_path / "in.nc"
+    src.write_text(_arc_program())
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    code = ("import time; import nurbspost.pipeline.stream as pf\n"
+            "def slow(*a, **k): time.sleep(60)\n"
+            "pf.fit_chain = slow\n"
+            "from nurbspost.cli.main import main\n"
+            f"main(['fit', {str(src)!r}, '-o', {str(out_dir / 'o.nc')!r}, '-q', '--jobs', '1'])\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not os.listdir(out_dir) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert os.listdir(out_dir), "the temporary output never appeared"
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode != 0
+    assert os.listdir(out_dir) == [], (os.listdir(out_dir), err)
+    assert not glob.glob(str(out_dir / ".nurbspost*"))

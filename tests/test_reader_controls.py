@@ -232,3 +232,29 @@ def test_a_loop_closed_by_a_jump_back_is_a_branch():
         assert not any(b.fittable for b in body)
         # after the loop F3000 is undecided (it ran, or not): the second arc is not fitted
         assert not any(b.fittable for b in blocks[4 + 82:])
+
+
+@pytest.mark.parametrize("prefix", ["G90 G1", "G17 G01", "G1 G94", "G1 G40", "G21 G1", "G54 G1"])
+def test_lines_that_restate_modes_in_force_are_fitted(tmp_path, prefix):
+    """qa s8: posts that write ``G90``/``G17`` on every block had no chain fitted. A block whose
+    extra G words repeat the modes in force is as simple as a plain G1."""
+    lines = ["G21 G17 G90 G94 G40 G54", "G0 X20 Y0 Z1", "G1 Z0 F500"]
+    lines += [f"{prefix} {xy}" for xy in _arc_lines()] + ["G0 Z5", "M30"]
+    text = "\n".join(lines) + "\n"
+    out = _fit(tmp_path, text)
+    assert "G06.2" in out
+    r = CliRunner().invoke(cli, ["verify", str(tmp_path / "p.mpf"), "-"], input=out)
+    assert r.exit_code == 0, r.output
+
+
+@pytest.mark.parametrize("prefix, head", [("G91 G1", "G90"), ("G18 G1", "G17"),
+                                          ("G1 G93", "G94"), ("G20 G1", "G21")])
+def test_lines_that_change_a_mode_are_not_simple(prefix, head):
+    from nurbspost.gcode.rules import restates_only
+    from nurbspost.gcode.tokens import _careful_tokens
+
+    prog = read_program(f"G21 G17 G90 G94\nG0 X0 Y0 Z0\n{head}\n", "m.nc")
+    tk = _careful_tokens(f"{prefix} X1 Y1", 4, "m.nc")
+    assert not restates_only(tk, tk.gcodes, prog.blocks[-1].state)
+    assert restates_only(_careful_tokens("G90 G1 X1 Y1 F10 N5", 4, "m.nc"),
+                         ["G90", "G1"], prog.blocks[-1].state)
