@@ -1,6 +1,8 @@
 """QA regression tests (session 8): bugs found by the independent checker (qa) and fixed by
 their owners. Each test checks the written bytes and exit codes itself."""
 
+import re
+
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -200,3 +202,62 @@ def test_a_helical_arc_is_drawn_in_the_dxf_output(tmp_path):
     z_expected = -(np.abs(turn - turn[0])) / (2 * np.pi)
     assert np.abs(P[:, 2] - z_expected).max() < 0.005
     assert np.allclose(P[0], (0, 0, 0), atol=1e-6) and np.allclose(P[-1], (0, 0, -1), atol=1e-6)
+
+
+def _chain_pts(n=120):
+    t = np.linspace(0, np.pi / 2, n)
+    return [f"X{20 * np.cos(a):.3f} Y{20 * np.sin(a):.3f}" for a in t]
+
+
+@pytest.mark.parametrize("case", ["lc_if_feed", "sie_if_feed", "fan_goto_feed", "lc_while_feed",
+                                  "lc_if_g90", "fan_goto_g90"])
+def test_a_mode_set_in_a_branch_is_undecided_after_the_join(tmp_path, case):
+    """11:11 qa FINDING s8-9: a feed or mode set inside a branch was taken as executed after the
+    branch joined: after ``o100 if [#1 EQ 1]`` / ``F3000`` / ``o100 endif`` (#1=0) the curves
+    were written F3000 where LinuxCNC runs F500; a ``G90`` inside a branch of a G91 program made
+    the chain after the join absolute (LinuxCNC runs it in G91: 2 m away). After a join whose
+    paths may differ in the feed or a mode, no curve is written on the strength of the branch:
+    every curve after it states a feed the control is surely at, and none is in the other mode."""
+    pts = _chain_pts()
+    progs = {
+        "lc_if_feed": ["G21 G17 G90", "#1=0", "G0 X20 Y0 Z1", "G1 Z0 F500", "o100 if [#1 EQ 1]",
+                       "F3000", "o100 endif"] + pts[1:] + ["M2"],
+        "sie_if_feed": ["; sinumerik", "N10 G71 G17 G54 G90", "R1=0", "G0 X20 Y0 Z1", "G1 Z0 F500",
+                        "IF R1==1", "F3000", "ENDIF"] + pts[1:] + ["M30"],
+        "fan_goto_feed": ["%", "O1", "G21 G17 G90", "#1=0", "G0 X20. Y0. Z1.", "G1 Z0. F500.",
+                          "IF [#1 EQ 0] GOTO 100", "F3000.", "N100"] + pts[1:] + ["M30", "%"],
+        "lc_while_feed": ["G21 G17 G90 G94 F500", "#1=0", "o100 while [#1 LT 2]", "G0 X20 Y0 Z1",
+                          "G1 Z0"] + pts[1:] + ["F3000", "#1=[#1+1]", "o100 endwhile", "G0 Z5", "M2"],
+        "lc_if_g90": ["G21 G17 G91", "#1=0", "G0 Z1", "o100 if [#1 EQ 1]", "G90", "o100 endif",
+                      "G1 " + pts[0] + " F500"] + pts[1:] + ["M2"],
+        "fan_goto_g90": ["%", "O1", "G21 G17 G91", "#1=0", "G0 Z1.", "IF [#1 EQ 0] GOTO 100", "G90",
+                         "N100", "G1 " + pts[0] + " F500."] + pts[1:] + ["M30", "%"],
+    }
+    lines = progs[case]
+    r = _fit(tmp_path, lines, name="b.ngc")
+    assert r.exit_code == 0, r.output
+    got = r.output.splitlines()
+    join = {"lc_if_feed": "o100 endif", "sie_if_feed": "ENDIF", "fan_goto_feed": "N100",
+            "lc_while_feed": "o100 while [#1 LT 2]", "lc_if_g90": "o100 endif",
+            "fan_goto_g90": "N100"}[case]
+    after = got[got.index(join):]
+    curves = [s for s in after if s.startswith("G06.2")]
+    if case.endswith("feed"):       # either path's feed may be in force: a curve states none
+        assert not any(re.search(r"F[0-9.]", s) for s in curves), curves
+    else:                           # the chain's geometry depends on the mode: no curve
+        assert curves == [], curves
+
+
+@pytest.mark.parametrize("pre", ["G90 G1 ", "G1 G94 ", "G17 G01 ", "G1 G40 "])
+def test_a_restated_modal_word_does_not_stop_the_fit(tmp_path, pre):
+    """11:42 qa note (missed benefit): a chain whose every line restates a mode already in force
+    (``G90 G1 X.. Y..``, ``G17 G01 X..``, ``G1 G40 X..``) was never fitted (305 lines in, 305
+    out). It is fitted as the same chain without the restated word is, to the same bytes."""
+    t = np.linspace(0, np.pi, 300)
+    pts = [f"X{30 * np.cos(a):.3f} Y{20 * np.sin(a):.3f}" for a in t]
+    head = ["G21 G90 G94 G17", "G0 X30 Y0 Z1", "G1 Z0 F300"]
+    a = _fit(tmp_path, head + [pre + p for p in pts] + ["G0 Z5", "M2"], name="a.nc")
+    b = _fit(tmp_path, head + ["G1 " + p for p in pts] + ["G0 Z5", "M2"], name="b.nc")
+    assert a.exit_code == 0 and b.exit_code == 0
+    assert any(s.startswith("G06.2") for s in b.output.splitlines())
+    assert a.output == b.output
