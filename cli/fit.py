@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import click
 
@@ -50,6 +51,9 @@ def fit_command(input, output, tol, contour_tol, fmt, feed, method, parameters, 
     Exit codes: 0 written (fitted, or the input copied unchanged with --fallback-copy),
     1 input or fit error (nothing written), 2 usage error (nothing written).
     """
+    if report is not None and _same_file(report, output):
+        raise click.UsageError(f"--report and -o name the same file ({report}): write the "
+                               "report elsewhere")
     if input.lower().endswith(".dxf"):
         if fmt != "g06.2":
             raise click.UsageError("a DXF input can only be written as --format g06.2")
@@ -96,6 +100,13 @@ def fit_command(input, output, tol, contour_tol, fmt, feed, method, parameters, 
                    (report, [run.report_json()])])
     if not quiet:
         _summary(input, run.report)
+
+
+def _same_file(a: str, b: str) -> bool:
+    """Whether two output paths name the same file (``-``: stdout)."""
+    if a == "-" or b == "-":
+        return a == b
+    return os.path.realpath(a) == os.path.realpath(b)
 
 
 def _count_lines(path: str) -> int:

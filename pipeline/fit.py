@@ -80,7 +80,8 @@ def fit_chains(program: Program, options: FitOptions, on_progress=None) -> list:
             fits.append((chain, fit))
             continue
         fit = fit_points(chain.points, state, chain.feed, quantizer, options,
-                         on_piece=on_progress)
+                         on_piece=on_progress,
+                         texts=[b.text for b in program.blocks[chain.first:chain.last + 1]])
         fits.append((chain, fit))
     return fits
 

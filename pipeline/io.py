@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import sys
 import tempfile
 
@@ -25,34 +26,24 @@ def read_text(path: str) -> str:
 
 
 def write_atomic(path: str, chunks) -> None:
-    """Write text ``chunks`` to ``path`` atomically (temporary file, then rename); ``-`` is stdout.
+    """Write text ``chunks`` to ``path`` atomically (:class:`atomic_output`); ``-`` is stdout.
 
     ``chunks`` may be a generator: if it raises, no output file is left behind (and nothing
     is written to stdout, which gets the text only once all of it exists). Raises
     :class:`OutputError` if the file cannot be written.
     """
-    if path == "-":
-        data = "".join(chunks).encode("utf-8", errors="surrogateescape")
-        sys.stdout.buffer.write(data)
-        sys.stdout.buffer.flush()
-        return
-    directory = os.path.dirname(os.path.abspath(path))
+    with atomic_output(path) as write:
+        for chunk in chunks:
+            write(chunk)
+
+
+def _special(path: str) -> bool:
+    """Whether ``path`` exists and is not a regular file (a device such as ``/dev/null``, a
+    FIFO, a socket): such a node is written in place, never replaced by a renamed file."""
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".nurbspost-", suffix=".tmp", dir=directory)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            for chunk in chunks:
-                fh.write(chunk.encode("utf-8", errors="surrogateescape"))
-        os.chmod(tmp, _file_mode(path))
-        os.replace(tmp, path)
-    except BaseException as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(exc, OSError):
-            raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-        raise
+        return not stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:
+        return False
 
 
 def _file_mode(path: str) -> int:
@@ -76,6 +67,10 @@ class atomic_output:
 
     def __init__(self, path: str, buffer: int = 1 << 20):
         self.path = path
+        # a symbolic link keeps pointing where it did: its target is replaced; a device or
+        # FIFO (-o /dev/null) is written in place, after the text is complete, like stdout
+        self._dest = os.path.realpath(path) if path != "-" else "-"
+        self._in_place = self._dest != "-" and _special(self._dest)
         self._limit = buffer
         self._parts: list = []
         self._size = 0
@@ -83,10 +78,10 @@ class atomic_output:
         self._tmp = None
 
     def __enter__(self):
-        if self.path == "-":
+        if self.path == "-" or self._in_place:
             self._fh = tempfile.TemporaryFile()
         else:
-            directory = os.path.dirname(os.path.abspath(self.path))
+            directory = os.path.dirname(self._dest)
             try:
                 fd, self._tmp = tempfile.mkstemp(prefix=".nurbspost-", suffix=".tmp",
                                                  dir=directory)
@@ -120,19 +115,24 @@ class atomic_output:
         """Flush, close and rename the temporary file to the path (stdout: copy it there)."""
         try:
             self._flush()
-            if self.path == "-":
+            if self.path == "-" or self._in_place:
                 self._fh.seek(0)
-                while True:
-                    data = self._fh.read(1 << 20)
-                    if not data:
-                        break
-                    sys.stdout.buffer.write(data)
-                sys.stdout.buffer.flush()
+                with contextlib.ExitStack() as stack:
+                    if self.path == "-":
+                        out = sys.stdout.buffer
+                    else:
+                        out = stack.enter_context(open(self._dest, "wb"))
+                    while True:
+                        data = self._fh.read(1 << 20)
+                        if not data:
+                            break
+                        out.write(data)
+                    out.flush()
                 self._fh.close()
             else:
                 self._fh.close()
-                os.chmod(self._tmp, _file_mode(self.path))
-                os.replace(self._tmp, self.path)
+                os.chmod(self._tmp, _file_mode(self._dest))
+                os.replace(self._tmp, self._dest)
         except OSError as err:
             self._discard()
             raise OutputError(f"{self.path}: cannot write: {err.strerror or err}") from None

@@ -76,9 +76,11 @@ _CHAIN_CONTEXT_LINES = {"g06.2": 0, "g5": 2, "g5.2": 2, "bspline": 2}
 
 
 def fit_points(points, state, feed, quantizer: Quantizer, options: FitOptions, *,
-               on_piece=None, chord_tol="auto") -> ChainFit:
+               on_piece=None, chord_tol="auto", texts=None) -> ChainFit:
     """Fit one chain's cutter ``points`` (its first block's modal ``state``, its ``feed``) as
-    ``options`` say, pieces planned for the output dialect (:func:`plan_chain`)."""
+    ``options`` say, pieces planned for the output dialect (:func:`plan_chain`); with the
+    chain's line ``texts``, runs of curves not shorter in bytes than those lines stay G01
+    (:func:`.never_bigger.drop_bigger_runs`, unless ``options.allow_growth``)."""
     import functools
 
     chain_run_lines = run_lines(state.distance == "G91") + _CHAIN_CONTEXT_LINES[options.format]
@@ -92,11 +94,18 @@ def fit_points(points, state, feed, quantizer: Quantizer, options: FitOptions, *
         join_smooth=options.format == "g06.2")  # G06.2 takes repeated interior knots
     # what the dialect can write: G01 fallbacks, G5.2 uniform refits
     cap = None if chord_tol == "auto" else max(options.work_tol, chord_tol or 0.0)
-    return plan_chain(points, fit, options.format, options.work_tol, quantizer,
-                      xy_plane=state.plane == "G17", sagitta_cap=cap,
-                      contour_tol=options.work_contour_tol,
-                      line_cost=None if options.allow_growth else _kind_line_cost,
-                      run_lines=chain_run_lines)
+    fit = plan_chain(points, fit, options.format, options.work_tol, quantizer,
+                     xy_plane=state.plane == "G17", sagitta_cap=cap,
+                     contour_tol=options.work_contour_tol,
+                     line_cost=None if options.allow_growth else _kind_line_cost,
+                     run_lines=chain_run_lines)
+    if texts is not None and not options.allow_growth:
+        from .never_bigger import drop_bigger_runs
+
+        fit = drop_bigger_runs(points, fit, texts, state, feed, fmt=options.format,
+                               tol=options.tol, decimals=quantizer.decimals,
+                               knot_decimals=KNOT_DECIMALS)
+    return fit
 
 
 def _kind_line_cost(kind: str, curve) -> int:
@@ -354,7 +363,8 @@ def _fit_window(chain: _Chain, final: bool, options: FitOptions, nl: str, write,
         chain.quantizer = chain_quantizer(chain.state.units, decimals, options.format)
     chord_tol = "auto" if whole else chain.chord_tol
     fit = fit_points(points, chain.state, chain.feed, chain.quantizer, options,
-                     on_piece=progress if whole else None, chord_tol=chord_tol)
+                     on_piece=progress if whole else None, chord_tol=chord_tol,
+                     texts=texts[:len(blocks)])
     pieces = list(fit.pieces)
     if chain.seam_join is not None and pieces:
         pieces[0] = replace(pieces[0], join=chain.seam_join)

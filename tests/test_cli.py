@@ -358,3 +358,42 @@ def test_summary_names_tool_chains_kept_as_written(tmp_path):
     r = CliRunner().invoke(cli, ["fit", str(src), "-o", str(tmp_path / "o.nc")])
     assert r.exit_code == 0, r.output
     assert "tool chain kept as written" in r.output and "G93" in r.output
+
+
+def test_output_to_a_fifo_or_symlink_keeps_the_node(tmp_path):
+    """qa s8-13: `-o PATH` renamed a temporary file onto PATH, so a device (`-o /dev/null` as
+    root), a FIFO or a symbolic link was replaced by a regular file. A FIFO (or device) is
+    written in place once the text is complete; a link's target gets the output."""
+    import stat
+    import threading
+
+    src = tmp_path / "in.nc"
+    t = np.linspace(0, np.pi, 121)
+    src.write_text(g01_program(np.c_[20 * np.cos(t), 20 * np.sin(t), np.zeros_like(t)]))
+    want = run(["fit", str(src), "-q"]).output
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(open(fifo).read()))
+    reader.start()
+    r = run(["fit", str(src), "-q", "-o", str(fifo)])
+    reader.join(60)
+    assert r.exit_code == 0, r.output
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode) and got == [want]
+    target = tmp_path / "target.nc"
+    target.write_text("old\n")
+    link = tmp_path / "link.nc"
+    link.symlink_to(target)
+    assert run(["fit", str(src), "-q", "-o", str(link)]).exit_code == 0
+    assert link.is_symlink() and target.read_text() == want
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)        # test_never_bigger writes there
+
+
+@pytest.mark.parametrize("same", ["o.nc", "-"])
+def test_report_and_output_on_the_same_file_is_a_usage_error(tmp_path, same):
+    src = tmp_path / "in.nc"
+    src.write_text("G21 G90\nG0 X0 Y0\nG1 X1 F100\nM30\n")
+    path = same if same == "-" else str(tmp_path / same)
+    r = run(["fit", str(src), "-o", path, "--report", path])
+    assert r.exit_code == 2 and "same file" in r.output
+    assert same == "-" or not os.path.exists(path)

@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 from click.testing import CliRunner
 
 from nurbspost.cli.main import cli
@@ -74,3 +75,35 @@ def test_a_run_that_only_pays_its_restated_line_goes_back_to_g01():
     saved = piece.stats["lines_g01"] - piece.stats["lines_curve"]
     again = fit_chain(pts, 0.005, run_lines=saved)
     assert again.curves == [] and "run of curves" in again.pieces[-1].stats["rule"]
+
+
+def _flanks(n_flanks=60, npts=16, terse=False):
+    """Half-ellipse flanks (2 x 1.5 mm) of ``npts`` points, each starting with a corner one
+    millimetre on from the last, plain ``X.. Y..`` lines (``terse``: ``x.076y.574``, the
+    hobby style): few points per curve, so a curve of fewer lines may still take more bytes
+    than they do (qa s8-12, p8/flankstd_16.nc)."""
+    t = np.linspace(0, np.pi, npts)[1:]
+    lines = ["G21 G90 G17 G94", "G0 X0 Y0 Z1", "G1 Z0 F500"]
+    for k in range(n_flanks):
+        sign = 1 if k % 2 == 0 else -1
+        for x, y in np.round(np.c_[k + 1 - np.cos(t), sign * 1.5 * np.sin(t)], 3):
+            word = f"X{x:.3f} Y{y:.3f}"
+            if terse:
+                word = word.replace(" ", "").replace("X0.", "X.").replace("Y0.", "Y.") \
+                           .replace("Y-0.", "Y-.").lower()
+            lines.append(word)
+    return "\n".join(lines + ["G0 Z5", "M30"]) + "\n"
+
+
+@pytest.mark.parametrize("fmt", ["g06.2", "g5", "g5.2", "bspline"])
+@pytest.mark.parametrize("terse", [False, True])
+def test_never_bigger_in_bytes(tmp_path, fmt, terse):
+    """qa s8-12: the never-bigger rule counted lines only: short curved flanks came out up to
+    13 % bigger in bytes. A run of curves is written only where its text is shorter."""
+    text = _flanks(terse=terse)
+    src = tmp_path / "f.nc"
+    src.write_text(text)
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q", "--format", fmt])
+    assert r.exit_code == 0, r.output
+    assert len(r.output.encode()) <= len(text.encode())
+    assert r.output.count("\n") <= text.count("\n")
