@@ -31,7 +31,11 @@ def print_verification(v, as_json: bool) -> None:
         click.echo(f"feed / rapid mismatches      {v.feeds['mismatches']} "
                    f"({v.feeds['checked']} cutting points compared)")
         for m in v.feeds["first"]:
-            if m["kind"] == "rapid":
+            if m["kind"] == "uncut":
+                click.echo(f"  fitted line {m['fitted_line']}: a rapid (no feed move) just before "
+                           f"it where original line {m['original_line']} cuts at "
+                           f"{_feed(m['original_feed'])}")
+            elif m["kind"] == "rapid":
                 click.echo(f"  fitted line {m['fitted_line']}: cuts across a rapid of the "
                            f"original (before its line {m['original_line']})")
             else:

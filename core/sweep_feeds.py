@@ -17,7 +17,9 @@ feed between the points
     (a zero-length move at a point, whose neighbours tie) is left to the first rule.
 no cut across a rapid
     Where the original has a gap between ``v[k]`` and ``v[k + 1]`` (a rapid, or a move verify
-    does not follow), the fitted chords ``j[k] .. j[k + 1]`` include a gap too.
+    does not follow), the fitted chords ``j[k] .. j[k + 1]`` include a gap too; and where the
+    original cuts from ``v[k]`` to ``v[k + 1]``, no fitted chord between them is a gap (a cut
+    move turned into a rapid: ``kind`` ``"uncut"``).
 
 Feeds are compared as values (:attr:`~nurbspost.core.sampled.SampledPath.feed`: mm/min, the
 speed G93 implies, ``-mm/rev`` under G95), so a fitted curve that states the F its lines had
@@ -204,9 +206,11 @@ def feed_check(original, fitted, v, j, ok_points, tol: float = 0.0) -> FeedResul
                 r, c = _inside(fitted, k, a, b, of[np.minimum(v[k], no - 2)], nf)
                 if r.size:
                     keep = np.concatenate([[True], r[1:] != r[:-1]])   # one per stretch
-                    bad_o.append(np.minimum(v[r[keep]], no - 2))
-                    bad_f.append(c[keep])
-                    kinds.append(np.zeros(int(keep.sum()), dtype=np.int8))
+                    r, c = r[keep], c[keep]
+                    gap = ~fvalid[c]          # named by the fitted move after the gap
+                    bad_o.append(np.minimum(v[r], no - 2))
+                    bad_f.append(np.where(gap, np.minimum(c + 1, nf - 2), c))
+                    kinds.append(np.where(gap, 2, 0).astype(np.int8))
 
     checked = int(np.count_nonzero(ok_points))
     if not bad_o or not sum(len(x) for x in bad_o):
@@ -222,11 +226,11 @@ def feed_check(original, fitted, v, j, ok_points, tol: float = 0.0) -> FeedResul
     first = []
     for o, f, kind in zip(oc[:SHOWN].tolist(), fc[:SHOWN].tolist(), kd[:SHOWN].tolist()):
         rapid = kind == 1
-        first.append({"kind": "rapid" if rapid else "feed",
+        first.append({"kind": ("feed", "rapid", "uncut")[kind],
                       "fitted_line": int(fitted.line[f]) if fitted.line is not None else None,
                       "original_line": (int(original.line[o])
                                         if original.line is not None else None),
-                      "fitted_feed": _value(ff[f]),
+                      "fitted_feed": None if kind == 2 else _value(ff[f]),
                       "original_feed": None if rapid else _value(of[o])})
     return FeedResult(checked, int(len(oc)), first)
 
@@ -288,8 +292,9 @@ def _ranges_to_check(ff, j, differs) -> np.ndarray:
 
 
 def _inside(fitted, k, a, b, want, nf):
-    """``(rows, chords)``: the valid fitted chords strictly between ``a[i]`` and ``b[i]``
-    that move and run at another feed than ``want[i]`` (``rows``: ``k[i]``)."""
+    """``(rows, chords)``: the fitted chords strictly between ``a[i]`` and ``b[i]`` that
+    move and run at another feed than ``want[i]``, or are gaps (the fitted program does not
+    cut there: a rapid where the original cuts) (``rows``: ``k[i]``)."""
     lens = np.maximum(b - a - 1, 0)
     total = int(lens.sum())
     if total == 0 or total > 2 * nf:            # in order: at most every chord once
@@ -299,5 +304,6 @@ def _inside(fitted, k, a, b, want, nf):
     chords = first + np.arange(total)
     fv = fitted.verts
     moves = np.any(np.abs(fv[chords + 1] - fv[chords]) > SHARED_MM, axis=1)
-    wrong = fitted.valid[chords] & moves & ~same_feed(fitted.feed[chords], want[idx])
+    valid = fitted.valid[chords]
+    wrong = (valid & moves & ~same_feed(fitted.feed[chords], want[idx])) | ~valid
     return k[idx[wrong]], chords[wrong]

@@ -161,6 +161,9 @@ def failure_message(v: Verification, original: str, fitted: str) -> str:
         m = v.feeds["first"][0]
         n = v.feeds["mismatches"]
         more = f" ({n} mismatches)" if n > 1 else ""
+        if m["kind"] == "uncut":
+            return (f"{fitted}:{m['fitted_line']}: a rapid before this line where {original}:"
+                    f"{m['original_line']} cuts at {_feed_text(m['original_feed'])}{more}")
         if m["kind"] == "rapid":
             return (f"{fitted}:{m['fitted_line']}: cuts where {original} does not (a rapid "
                     f"before its line {m['original_line']}){more}")

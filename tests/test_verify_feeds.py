@@ -215,3 +215,16 @@ def test_a_curve_where_the_reader_leaves_the_feed_open_fails(opener):
     stated = orig.replace("X2 Y0\n", "G1 X2 Y0 F500\n", 1)   # a numeric F states it again
     assert verify_texts(stated, stated.replace("X3 Y0\nX4 Y0\n", "X4 Y0\n"), 0.005,
                         jobs=1).feeds["mismatches"] == 0
+
+
+def test_a_cut_move_turned_into_a_rapid_fails():
+    # qa s8-11: one cutting move of the original written as a rapid (the modal G01 after a
+    # curve written G00): both its ends are cutting points, the geometry passes
+    orig = "G21 G90\nG0 X0 Y0 Z0\nG1 F500 X1\nX2\nX3\nX4\nG0 Z5\nM30\n"
+    cut = orig.replace("X3\nX4\n", "G0 X3\nG1 X4\n")
+    v = verify_texts(orig, cut, 0.005, jobs=1)
+    assert v.point_ok and v.path_ok and not v.ok
+    m = v.feeds["first"][0]
+    assert (m["kind"], m["fitted_line"], m["original_line"]) == ("uncut", 6, 5)
+    assert m["fitted_feed"] is None and m["original_feed"] == 500.0
+    assert verify_texts(orig, orig.replace("X3\n", "G1 X3\n"), 0.005, jobs=1).ok
