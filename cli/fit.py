@@ -111,7 +111,7 @@ def _same_file(a: str, b: str) -> bool:
 
 def _count_lines(path: str) -> int:
     """Lines of a file (the progress bar's length; 0 for stdin)."""
-    if path == "-":
+    if path == "-" or not os.path.isfile(path):     # stdin, a pipe: read once, by the fit
         return 0
     n = 0
     with open(path, "rb") as fh:

@@ -174,39 +174,21 @@ def fit_path(input: str, output: str, options: FitOptions = FitOptions(), *,
     move with rotary words (a tool chain) is read again as a whole and fitted by
     :func:`fit_program_whole`. ``jobs`` processes fit the chains (:mod:`.pool`; the same
     bytes for any number); None: :func:`~nurbspost.pipeline.pool.default_jobs` of the input's
-    size (the usable cores for a large input, else 1). Standard input is first copied to a
+    size (the usable cores for a large input, else 1). Standard input (or a pipe) is first copied to a
     temporary file (deleted after), so it streams too. The compiled kernels are used for an
     input of at least :data:`~nurbspost.pipeline.pool.KERNEL_MIN_BYTES` (the same bytes).
     """
+    from .io import readable_twice
     from .pool import default_jobs, input_size, kernels_for
 
     t0 = time.perf_counter()
-    spool = _spool_stdin() if input == "-" else None    # stdin may have to be read twice
-    src = spool or input
-    size = input_size(src)
-    if jobs is None:
-        jobs = 1 if size is None else default_jobs(size)    # unreadable: the reader says so
-    try:
+    with readable_twice(input) as src:       # stdin or a pipe: read twice, so copied first
+        size = input_size(src)
+        if jobs is None:
+            jobs = 1 if size is None else default_jobs(size)   # unreadable: the reader says so
         with kernels_for(size):
             return _fit_path(src, input, output, options, report, on_progress, phases,
                              window, jobs, t0)
-    finally:
-        if spool:
-            import os
-
-            os.unlink(spool)
-
-
-def _spool_stdin() -> str:
-    """Standard input copied to a temporary file, 4 MB at a time; returns its path."""
-    import shutil
-    import sys
-    import tempfile
-
-    with tempfile.NamedTemporaryFile(prefix="nurbspost-stdin-", suffix=".nc",
-                                     delete=False) as fh:
-        shutil.copyfileobj(sys.stdin.buffer, fh, 1 << 22)
-        return fh.name
 
 
 def _fit_path(src, input, output, options, report, on_progress, phases, window, jobs, t0):

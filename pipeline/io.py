@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import stat
 import sys
 import tempfile
@@ -195,3 +196,35 @@ def write_files(pairs) -> None:
         for write, (_, chunks) in zip(writes, pairs):
             for chunk in chunks:
                 write(chunk)
+
+
+@contextlib.contextmanager
+def readable_twice(path: str):
+    """``with readable_twice(path) as src:`` a path the program can be read from more than
+    once (the jump-target scan, then the reader): ``path`` itself for a regular file, else a
+    temporary copy of it, deleted afterwards (standard input ``-``, a pipe such as bash's
+    ``<(..)`` ``/dev/fd/63``, a named FIFO: each can be read only once). Raises
+    :class:`InputError` if it cannot be read."""
+    if path != "-" and not _special(path):
+        yield path
+        return
+    try:
+        source = sys.stdin.buffer if path == "-" else open(path, "rb")
+    except OSError as exc:
+        raise InputError(path, None, exc.strerror or str(exc)) from None
+    with contextlib.ExitStack() as stack:
+        if source is not sys.stdin.buffer:
+            stack.enter_context(source)
+        with tempfile.NamedTemporaryFile(prefix="nurbspost-input-", suffix=".nc",
+                                         delete=False) as fh:
+            name = fh.name
+            try:
+                shutil.copyfileobj(source, fh, 1 << 22)
+            except OSError as exc:
+                os.unlink(name)
+                raise InputError(path, None, exc.strerror or str(exc)) from None
+    try:
+        yield name
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(name)

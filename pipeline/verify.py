@@ -132,18 +132,22 @@ def verify_files(original: str, fitted: str, tol: float,
     processes (1 or 2 are used; None: by the original's size, see the module text); the
     same result for any. The compiled kernels are used for an original of at least
     :data:`~nurbspost.pipeline.pool.KERNEL_MIN_BYTES` (the same figures)."""
+    from .io import readable_twice
     from .pool import input_size, kernels_for
 
-    size = input_size(original)
-    with kernels_for(size):
-        if original == "-" or fitted == "-":
+    if original == "-" or fitted == "-":
+        with kernels_for(input_size(original)):
             return verify_texts(read_text(original), read_text(fitted), tol, original, fitted,
                                 contour_tol, angle_tol, jobs)
-        if jobs is None:
-            jobs = 1 if size is None else default_jobs(size)  # unreadable: the read says so
-        return _verify_lines(file_chunks(original), file_chunks(fitted), tol, original,
-                             fitted, contour_tol, angle_tol,
-                             lambda: (read_text(original), read_text(fitted)), jobs)
+    # a pipe (<(..), a FIFO) can be read once: copied first (pipeline.io.readable_twice)
+    with readable_twice(original) as o_src, readable_twice(fitted) as f_src:
+        size = input_size(o_src)
+        with kernels_for(size):
+            if jobs is None:
+                jobs = 1 if size is None else default_jobs(size)  # unreadable: the read says so
+            return _verify_lines(file_chunks(o_src), file_chunks(f_src), tol, original,
+                                 fitted, contour_tol, angle_tol,
+                                 lambda: (read_text(o_src), read_text(f_src)), jobs)
 
 
 def failure_message(v: Verification, original: str, fitted: str) -> str:

@@ -397,3 +397,36 @@ def test_report_and_output_on_the_same_file_is_a_usage_error(tmp_path, same):
     r = run(["fit", str(src), "-o", path, "--report", path])
     assert r.exit_code == 2 and "same file" in r.output
     assert same == "-" or not os.path.exists(path)
+
+
+def test_a_pipe_as_input_is_read_once(tmp_path):
+    """qa s8-14: `fit <(cat prog.nc)` read the pipe twice (the jump-target scan, then the
+    reader) and wrote an empty program with exit 0; `verify <(a) <(b)` said OK on nothing. A
+    pipe or FIFO is copied first, as stdin is."""
+    import threading
+
+    t = np.linspace(0, np.pi, 121)
+    text = g01_program(np.c_[20 * np.cos(t), 20 * np.sin(t), np.zeros_like(t)])
+    src = tmp_path / "in.nc"
+    src.write_text(text)
+    want = run(["fit", str(src), "-q"]).output
+
+    def fifo_of(name, content):
+        path = tmp_path / name
+        os.mkfifo(path)
+        threading.Thread(target=lambda: path.write_text(content), daemon=True).start()
+        return str(path)
+
+    def nurbspost(*args):       # a subprocess with a time-out: a second open of a FIFO hangs
+        import subprocess
+        import sys
+
+        code = f"from nurbspost.cli.main import main; main({list(args)!r})"
+        return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              timeout=120)
+
+    assert nurbspost("fit", fifo_of("a", text), "-q").stdout == want
+    assert nurbspost("verify", fifo_of("b", text), fifo_of("c", want)).returncode == 0
+    other = text.replace("X20.000", "X21.000")
+    r = nurbspost("verify", fifo_of("d", other), fifo_of("e", want))
+    assert r.returncode == 1, r.stdout + r.stderr

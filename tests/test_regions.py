@@ -63,9 +63,17 @@ def test_stdin_is_streamed_through_a_spool_file(tmp_path, monkeypatch):
     src.write_text(text)
     from_file = tmp_path / "a.nc"
     fit_path(str(src), str(from_file), FitOptions(tol=0.005))
+    import nurbspost.pipeline.io as pio
+
     spools = []
-    real = pfit._spool_stdin
-    monkeypatch.setattr(pfit, "_spool_stdin", lambda: spools.append(real()) or spools[-1])
+    real = pio.tempfile.NamedTemporaryFile
+
+    def spooling(*a, **k):          # the copy of stdin (pipeline.io.readable_twice)
+        fh = real(*a, **k)
+        spools.append(fh.name)
+        return fh
+
+    monkeypatch.setattr(pio.tempfile, "NamedTemporaryFile", spooling)
     monkeypatch.setattr(pfit, "read_program", lambda *a, **k: (_ for _ in ()).throw(
         AssertionError("read whole")))
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(text.encode())))
