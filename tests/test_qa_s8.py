@@ -261,3 +261,80 @@ def test_a_restated_modal_word_does_not_stop_the_fit(tmp_path, pre):
     assert a.exit_code == 0 and b.exit_code == 0
     assert any(s.startswith("G06.2") for s in b.output.splitlines())
     assert a.output == b.output
+
+
+def _flanks(n=16, terse=False):
+    """60 curved flanks of ``n`` points between corners (a zig-zag of half-ellipses)."""
+    lines = ["G21 G90 G94", "G0 X0 Y0 Z1", "G1 Z0 F500"]
+    x0 = 0.0
+    for k in range(60):
+        t = np.linspace(0, np.pi, n + 1)[1:]
+        xs, ys = x0 + (1 - np.cos(t)), (1 if k % 2 == 0 else -1) * 1.5 * np.sin(t)
+        for a, b in zip(xs, ys):
+            s = f"X{a:.3f} Y{b:.3f}"
+            lines.append(re.sub(r"(?<![0-9])0\.", ".", s.replace(" ", "").lower()) if terse else s)
+        x0 += 1.0
+    return lines + ["G0 Z5", "M2"]
+
+
+@pytest.mark.parametrize("fmt", ["g06.2", "g5", "g5.2", "bspline"])
+@pytest.mark.parametrize("terse", [False, True])
+def test_a_fitted_program_is_never_bigger_in_bytes(tmp_path, fmt, terse):
+    """11:21 qa FINDING s8-12: the never-bigger rule counted lines only: 60 flanks of 16 points
+    written as G5 went 965 -> 425 lines but 14767 -> 15224 bytes (+3.1 %); in the terse hobby
+    style (``x.076y.574``) the G06.2 program grew 2.6 % and the G5 one 12.9 %. By default the
+    output has no more lines and no more bytes than the input."""
+    lines = _flanks(16, terse)
+    src = tmp_path / "f.nc"
+    src.write_text("\n".join(lines) + "\n")
+    out = tmp_path / f"f.{fmt}"
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q", "--format", fmt, "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert len(out.read_bytes()) <= len(src.read_bytes())
+    assert len(out.read_text().splitlines()) <= len(lines)
+
+
+def test_a_fifo_output_is_written_into_not_replaced(tmp_path):
+    """11:22 qa FINDING s8-13: ``fit -o PATH`` wrote a temporary file and renamed it onto PATH,
+    so a FIFO (or a device: ``-o /dev/null`` as root turned /dev/null into a regular file, and
+    tests/test_never_bigger.py did that on every run) was replaced by a regular file and its
+    reader got nothing. The reader of a FIFO gets the program's bytes and the FIFO stays a FIFO."""
+    import os
+    import stat
+    import threading
+    src = tmp_path / "p.nc"
+    t = np.linspace(0, np.pi, 300)
+    src.write_text("\n".join(["G21 G90 G94 G17", "G0 X30 Y0 Z1", "G1 Z0 F300"]
+                             + [f"X{30 * np.cos(a):.3f} Y{20 * np.sin(a):.3f}" for a in t]
+                             + ["G0 Z5", "M2"]) + "\n")
+    fifo = tmp_path / "out.fifo"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(open(fifo, "rb").read()), daemon=True)
+    reader.start()
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q", "-o", str(fifo)])
+    if reader.is_alive():               # nothing opened the FIFO for writing: unblock the reader
+        with open(fifo, "wb"):
+            pass
+    reader.join(10)
+    assert r.exit_code == 0, r.output
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    plain = CliRunner().invoke(cli, ["fit", str(src), "-q"])
+    assert got and got[0].decode() == plain.output
+    assert "G06.2" in plain.output
+
+
+def test_a_symlinked_output_writes_the_target(tmp_path):
+    """11:22 qa FINDING s8-13: ``-o link.nc`` (a symlink) replaced the link by a regular file and
+    left its target with the old bytes. The link stays a link and the target gets the program."""
+    import os
+    src = tmp_path / "p.nc"
+    src.write_text("G21 G90\nG0 X0 Y0\nG1 X1 F100\nM2\n")
+    target = tmp_path / "target.nc"
+    target.write_text("old\n")
+    link = tmp_path / "link.nc"
+    os.symlink(target, link)
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q", "-o", str(link)])
+    assert r.exit_code == 0, r.output
+    assert os.path.islink(link)
+    assert target.read_text() == src.read_text()
