@@ -155,6 +155,9 @@ def _entity_line_of(e, k, handles, order):
     return line
 
 
+_HANDLE_IN_MESSAGE = re.compile(r"\(#([0-9A-Fa-f]+)\)")
+
+
 def _load(filename):
     """(doc, $INSUNITS or None, notes, {handle: line}, [(type, line)] of the entities)."""
     import ezdxf
@@ -207,6 +210,10 @@ def _load(filename):
             line = int(m.group(1))
             if offset[1] and line >= offset[0]:
                 line = max(offset[0], line - offset[1])
+        else:   # ezdxf names the entity by its handle, "SPLINE(#73)": the pre-scan's line of it
+            h = _HANDLE_IN_MESSAGE.search(msg)
+            if h and h.group(1).upper() in {k.upper() for k in handles}:
+                line = next(v for k, v in handles.items() if k.upper() == h.group(1).upper())
         msg = msg.splitlines()[0] if msg else type(err).__name__
         msg = re.sub(r"\s*near line:?\s*\d+\.?", "", msg).strip() or type(err).__name__
         raise InputError(filename, line, f"invalid DXF: {msg}") from None

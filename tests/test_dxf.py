@@ -623,3 +623,25 @@ def test_helical_arc_written_as_a_polyline_within_a_tenth_of_a_micron(tmp_path):
     drawn = path_polylines(read_dxf(out).elements, 1e-6)
     assert points_to_polylines(pts, drawn).max() <= 1e-4 + 1e-9
     assert abs(pts[-1][2] + 1.0) < 1e-12
+
+
+def test_entity_error_by_handle_names_the_entitys_line(tmp_path):
+    """fuzz seed 811 dxf #35: ezdxf's "missing 'AcDbSpline' subclass in SPLINE(#73)" came
+    without a line; the entity's handle leads to the line the pre-scan saw it at."""
+    doc = ezdxf.new("R2010")
+    sp = doc.modelspace().add_spline([(0, 0), (1, 1), (2, 0), (3, 1)])
+    good = tmp_path / "good.dxf"
+    doc.saveas(good)
+    lines = good.read_text().splitlines()
+    at = next(i for i in range(0, len(lines) - 1, 2)
+              if lines[i].strip() == "100" and lines[i + 1].strip() == "AcDbSpline")
+    del lines[at:at + 2]
+    bad = tmp_path / "bad.dxf"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError) as err:
+        read_dxf(bad)
+    start = next(i for i in range(0, len(lines) - 1, 2)
+                 if lines[i].strip() == "0" and lines[i + 1].strip() == "SPLINE")
+    assert err.value.line is not None and start + 1 <= err.value.line <= start + 4, \
+        (err.value.line, start, str(err.value))
+    assert sp.dxf.handle.upper() in str(err.value).upper()
