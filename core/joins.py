@@ -76,18 +76,26 @@ def g06_2_line_cost(curve: NurbsCurve | None) -> int:
     return n + order
 
 
+def curve_runs(pieces):
+    """``(first, end)`` index ranges of the runs of consecutive pieces with a curve (computed
+    as it goes: the caller may make the pieces of a yielded run G01)."""
+    k = 0
+    while k < len(pieces):
+        if pieces[k].curve is None:
+            k += 1
+            continue
+        j = k
+        while j < len(pieces) and pieces[j].curve is not None:
+            j += 1
+        yield k, j
+        k = j
+
+
 def _pay_for_runs(pieces, run_lines: int) -> list:
     """Runs of consecutive curve pieces whose savings (G01 lines less curve lines) do not
     exceed ``run_lines`` go back to G01 (see :func:`fit_chain`)."""
     out = list(pieces)
-    k = 0
-    while k < len(out):
-        if out[k].curve is None:
-            k += 1
-            continue
-        j = k
-        while j < len(out) and out[j].curve is not None:
-            j += 1
+    for k, j in curve_runs(out):
         saved = sum(p.stats["lines_g01"] - p.stats["lines_curve"] for p in out[k:j])
         if saved <= run_lines:
             for i in range(k, j):
@@ -96,7 +104,6 @@ def _pay_for_runs(pieces, run_lines: int) -> list:
                              rule=f"G01: the run of curves saves {saved} lines, its "
                                   f"{run_lines} extra lines cancel that")
                 out[i] = FitPiece(p.start, p.end, None, 0.0, p.join, stats)
-        k = j
     return out
 
 

@@ -16,6 +16,7 @@ from dataclasses import replace
 from types import SimpleNamespace
 
 from ..core.fit import ChainFit
+from ..core.joins import curve_runs
 from ..gcode.dialects import writer_for
 from ..gcode.program import chain_lines
 
@@ -32,15 +33,8 @@ def drop_bigger_runs(points, fit: ChainFit, texts, state, feed, *, fmt: str, tol
     nl = "\r\n" if texts and texts[0].endswith("\r\n") else "\n"
     blocks = [SimpleNamespace(state=state, text=t) for t in texts]
     first_run = True
-    i = 0
     changed = False
-    while i < len(pieces):
-        if pieces[i].curve is None:
-            i += 1
-            continue
-        j = i
-        while j < len(pieces) and pieces[j].curve is not None:
-            j += 1
+    for i, j in curve_runs(pieces):
         writer = writer_for(fmt, tol)
         written = sum(len(line) for line in chain_lines(
             blocks, points, feed, ChainFit(tuple(pieces[i:j])), nl=nl, decimals=decimals,
@@ -57,5 +51,4 @@ def drop_bigger_runs(points, fit: ChainFit, texts, state, feed, *, fmt: str, tol
                     p.stats, kept_g01="more bytes",
                     rule=f"G01: the curves take {written} bytes for {original}"))
             changed = True
-        i = j
     return ChainFit(tuple(pieces)) if changed else fit
