@@ -338,3 +338,70 @@ def test_a_symlinked_output_writes_the_target(tmp_path):
     assert r.exit_code == 0, r.output
     assert os.path.islink(link)
     assert target.read_text() == src.read_text()
+
+
+def test_a_step_over_turned_into_a_rapid_fails_verify(tmp_path):
+    """11:19 qa FINDING s8-11: one cutting move turned into a rapid passed ``verify``: the fitted
+    program with the ``G01`` restated after a curve written ``G00`` runs the step-over between
+    two passes as a rapid; both its ends are cutting points of the passes, so every point
+    matched. verify fails it (exit 1) and passes the program as fitted."""
+    t = np.linspace(0, 40, 401)
+    lines = ["G21 G90 G94 G17", "G0 X0 Y0 Z1", "G1 Z0 F1500"]
+    lines += [f"X{a:.3f} Y{2 * np.sin(a / 4):.3f}" for a in t[1:]]
+    step = f"Y{5 + 2 * np.sin(10):.3f}"                         # the step-over, cut at F1500
+    lines += [step] + [f"X{a:.3f} Y{5 + 2 * np.sin(a / 4):.3f}" for a in t[::-1][1:]]
+    lines += ["G0 Z5", "M30"]
+    src = tmp_path / "o.nc"
+    src.write_text("\n".join(lines) + "\n")
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q"])
+    assert r.exit_code == 0, r.output
+    got = r.output.splitlines()
+    i = got.index(step)
+    assert got[i - 1] == "G01" and got[i + 1].startswith("G06.2")
+    fitted = tmp_path / "f.nc"
+    fitted.write_text("\n".join(got) + "\n")
+    assert CliRunner().invoke(cli, ["verify", str(src), str(fitted)]).exit_code == 0
+    got[i - 1] = "G00"
+    tampered = tmp_path / "t.nc"
+    tampered.write_text("\n".join(got) + "\n")
+    v = CliRunner().invoke(cli, ["verify", str(src), str(tampered)])
+    assert v.exit_code == 1, v.output
+
+
+def test_a_fifo_input_is_read_once(tmp_path):
+    """11:54 qa FINDING s8-14: an input that is a pipe (``fit <(cat p.nc)``) was read as empty
+    ("0 -> 0 lines", exit 0, no program), a named FIFO made fit hang (opened twice), and
+    ``verify`` of two such inputs said OK for two different programs. A FIFO input gives the
+    file's bytes; verify of a FIFO against a different program fails."""
+    import os
+    import subprocess
+    import sys
+    import threading
+    t = np.linspace(0, np.pi, 300)
+    prog = "\n".join(["G21 G90 G94 G17", "G0 X30 Y0 Z1", "G1 Z0 F300"]
+                     + [f"X{30 * np.cos(a):.3f} Y{20 * np.sin(a):.3f}" for a in t]
+                     + ["G0 Z5", "M2"]) + "\n"
+    other = prog.replace("Y", "Y1")
+    src = tmp_path / "p.nc"
+    src.write_text(prog)
+    run = [sys.executable, "-c", "from nurbspost.cli.main import cli; cli()"]
+
+    def feed(path, text):
+        th = threading.Thread(target=lambda: open(path, "w").write(text), daemon=True)
+        th.start()
+        return th
+
+    fifo = tmp_path / "in.fifo"
+    os.mkfifo(fifo)
+    feed(fifo, prog)
+    r = subprocess.run(run + ["fit", str(fifo), "-q"], capture_output=True, text=True, timeout=120)
+    plain = CliRunner().invoke(cli, ["fit", str(src), "-q"])
+    assert r.returncode == 0, r.stderr
+    assert "G06.2" in plain.output and r.stdout == plain.output
+    fifo2 = tmp_path / "in2.fifo"
+    os.mkfifo(fifo2)
+    feed(fifo, prog)
+    feed(fifo2, other)
+    v = subprocess.run(run + ["verify", str(fifo), str(fifo2)], capture_output=True, text=True,
+                       timeout=120)
+    assert v.returncode == 1, v.stdout + v.stderr
