@@ -15,6 +15,8 @@ from __future__ import annotations
 from dataclasses import replace
 from types import SimpleNamespace
 
+import numpy as np
+
 from ..core.fit import ChainFit
 from ..core.joins import curve_runs
 from ..gcode.dialects import writer_for
@@ -31,19 +33,22 @@ def drop_bigger_runs(points, fit: ChainFit, texts, state, feed, *, fmt: str, tol
     if not any(p.curve is not None for p in pieces):
         return fit
     nl = "\r\n" if texts and texts[0].endswith("\r\n") else "\n"
-    blocks = [SimpleNamespace(state=state, text=t) for t in texts]
+    blocks = [SimpleNamespace(state=state)]   # chain_lines reads a run's state from its first
     first_run = True
     changed = False
     for i, j in curve_runs(pieces):
+        original = sum(len(t) for p in pieces[i:j] for t in texts[p.start:p.end])
         writer = writer_for(fmt, tol)
-        written = sum(len(line) for line in chain_lines(
+        context = 0
+        if first_run and writer is not None:
+            context = sum(len(line) + len(nl) for line in
+                          writer.context_lines(state.units) + writer.restore_lines(None))
+        first_run = False
+        if context + _written_bound(pieces[i:j], decimals, knot_decimals, feed, nl) < original:
+            continue                        # surely shorter: not written out to count it
+        written = context + sum(len(line) for line in chain_lines(
             blocks, points, feed, ChainFit(tuple(pieces[i:j])), nl=nl, decimals=decimals,
             knot_decimals=knot_decimals, writer=writer))
-        if first_run and writer is not None:
-            written += sum(len(line) + len(nl) for line in
-                           writer.context_lines(state.units) + writer.restore_lines(None))
-        first_run = False
-        original = sum(len(t) for p in pieces[i:j] for t in texts[p.start:p.end])
         if written >= original:
             for k in range(i, j):
                 p = pieces[k]
@@ -52,3 +57,21 @@ def drop_bigger_runs(points, fit: ChainFit, texts, state, feed, *, fmt: str, tol
                     rule=f"G01: the curves take {written} bytes for {original}"))
             changed = True
     return ChainFit(tuple(pieces)) if changed else fit
+
+
+def _written_bound(run, decimals: int, knot_decimals: int, feed, nl: str) -> int:
+    """An upper bound of the bytes any writer takes for the curves of ``run`` and the lines
+    around it: per curve at most ``n_control + order + 2`` lines (G06.2's control-point and
+    knot blocks; G5, G5.2 and BSPLINE take fewer), each a 16-character code and at most
+    ``ndim + 4`` words no wider than the largest number the curve holds (control points,
+    knots, weights, the feed, twice: G5's I J P Q are differences) at the widest decimals,
+    plus six lines around the run."""
+    total = 6 * (24 + len(nl))
+    for p in run:
+        c = p.curve
+        big = 2.0 * max(float(np.abs(c.control_points).max()), float(np.abs(c.knots).max()),
+                        float(np.abs(c.weights).max()), abs(float(feed or 0.0)))  # G5's offsets
+        # sign, point, letter; a chain's first point may take two decimals more
+        width = len(str(int(big))) + max(decimals + 2, knot_decimals, 4) + 3
+        total += (c.n_control + c.order + 2) * (16 + (c.ndim + 4) * (width + 1) + len(nl))
+    return total

@@ -107,3 +107,43 @@ def test_never_bigger_in_bytes(tmp_path, fmt, terse):
     assert r.exit_code == 0, r.output
     assert len(r.output.encode()) <= len(text.encode())
     assert r.output.count("\n") <= text.count("\n")
+
+
+@pytest.mark.parametrize("fmt", ["g06.2", "g5", "g5.2", "bspline"])
+def test_the_byte_bound_is_an_upper_bound(tmp_path, fmt, monkeypatch):
+    """never_bigger skips writing a run out when its bound is below the G01 bytes: the bound
+    must exceed the text the writer makes, for every run of every format."""
+    from types import SimpleNamespace
+
+    import nurbspost.pipeline.never_bigger as nb
+    from nurbspost.core.fit import ChainFit
+    from nurbspost.core.joins import curve_runs
+    from nurbspost.gcode.dialects import writer_for
+    from nurbspost.gcode.program import chain_lines
+
+    calls = []
+    real = nb.drop_bigger_runs
+
+    def recording(points, fit, texts, state, feed, **kw):
+        calls.append((points, fit, texts, state, feed, kw))
+        return real(points, fit, texts, state, feed, **kw)
+
+    monkeypatch.setattr(nb, "drop_bigger_runs", recording)
+    text = _flanks(n_flanks=12, npts=40)
+    src = tmp_path / "f.nc"
+    src.write_text(text)
+    r = CliRunner().invoke(cli, ["fit", str(src), "-q", "--format", fmt, "--jobs", "1"])
+    assert r.exit_code == 0 and calls
+    runs = 0
+    for points, fit, texts, state, feed, kw in calls:
+        blocks = [SimpleNamespace(state=state, text=t) for t in texts]
+        pieces = list(fit.pieces)
+        for i, j in curve_runs(pieces):
+            run = tuple(pieces[i:j])
+            written = sum(len(line) for line in chain_lines(
+                blocks, points, feed, ChainFit(run), nl="\n", decimals=kw["decimals"] + 2,
+                knot_decimals=kw["knot_decimals"], writer=writer_for(fmt, kw["tol"])))
+            bound = nb._written_bound(run, kw["decimals"], kw["knot_decimals"], feed, "\n")
+            assert written <= bound, (written, bound)
+            runs += 1
+    assert runs > 0
