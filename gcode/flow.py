@@ -379,8 +379,11 @@ def control_flow(it, raw: str, line) -> None:
         else:
             it.pending.add(target)
     elif keyword in _OPEN:
-        if not (keyword == "IF" and re.search(r"\bTHEN\b\s*\S", raw, re.IGNORECASE)):
-            it.branches.append((keyword, None))  # a one-line IF .. THEN stmt opens nothing
+        # a one-line IF .. THEN stmt opens nothing, nor does Sinumerik's section repeat
+        # (REPEAT LABEL P=3: it runs lines already read again)
+        if not ((keyword == "IF" and re.search(r"\bTHEN\b\s*\S", raw, re.IGNORECASE))
+                or (keyword == "REPEAT" and line.rest)):
+            it.branches.append((keyword, None))
     elif keyword in _CLOSE:
         _close(it, {"ENDIF": "IF", "ENDWHILE": "WHILE", "ENDFOR": "FOR", "ENDLOOP": "LOOP",
                     "UNTIL": "REPEAT"}[keyword])

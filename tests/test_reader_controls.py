@@ -258,3 +258,16 @@ def test_lines_that_change_a_mode_are_not_simple(prefix, head):
     assert not restates_only(tk, tk.gcodes, prog.blocks[-1].state)
     assert restates_only(_careful_tokens("G90 G1 X1 Y1 F10 N5", 4, "m.nc"),
                          ["G90", "G1"], prog.blocks[-1].state)
+
+
+def test_a_section_repeat_opens_no_branch():
+    """Sinumerik ``REPEAT LBL1 P=2`` runs lines already read again (no UNTIL follows): the
+    program after it is read as before, not as an endless branch; a bare ``REPEAT`` opens a
+    loop that ``UNTIL`` closes."""
+    from nurbspost.gcode.interpreter import _Interpreter
+
+    for lines, open_after in ((["REPEAT LBL1 P=2"], False), (["REPEAT"], True),
+                              (["REPEAT", "UNTIL R1>2"], False)):
+        it = _Interpreter("r.mpf")
+        list(it.blocks(["G21 G90\n"] + [f"{s}\n" for s in lines] + ["G1 X1 F10\n"]))
+        assert bool(it.branches) == open_after, lines
